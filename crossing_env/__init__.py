@@ -1,5 +1,89 @@
-"""Gymnasium environments for crossing design (wing-rail height profile, rail-pad stiffness).
+"""Gymnasium environments and a pure evaluation function for crossing design (wing-rail height profile,
+rail-pad stiffness), built on :mod:`sim_core`.
 
-Placeholder package: the environments arrive with the `crossing_env` issue. Nothing here imports
-gymnasium yet, so ``import crossing_env`` is always safe.
+::
+
+    import gymnasium as gym
+    env = gym.make("crossing_env:CrossingDesign-v0", design="wing_rail")        # or "pad_stiffness", "both"
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+    from crossing_env import Design, evaluate, ROBUST_SET, PassageSettings
+    r = evaluate(Design(wing_offsets=(0, 0, 0, 0, 0, 2e-3)), "robust", settings=PassageSettings("fast"))
+    r.objective, r.reward_terms(), r.to_json()
+
+* :mod:`crossing_env.env` — ``CrossingDesignEnv`` and the full environment specification (ids, spaces,
+  reward, scenarios, options, version history);
+* :mod:`crossing_env.evaluate` — ``evaluate(design, scenarios) -> EvaluationResult``, the one scoring function
+  used by the env and by black-box optimisers (:class:`DesignObjective`), with the robust scenario set;
+* :mod:`crossing_env.spaces` — action ↔ design scaling, scenario distribution, observation layout;
+* :mod:`crossing_env.render` — the ``rgb_array`` frame.
+
+Importing this package registers the environment ids with Gymnasium (idempotently; nothing happens when
+gymnasium is not installed — ``evaluate`` needs only sim_core). Gymnasium 1.x loads no entry-point plugins,
+so ``gymnasium.make("crossing_env:CrossingDesign-v0")`` imports this package first, in any process.
 """
+
+from __future__ import annotations
+
+from .evaluate import (
+    PAPER_STRETCH,
+    REFERENCE,
+    ROBUST_SET,
+    SHORT_STRETCH,
+    Design,
+    EnvSimulator,
+    EvaluationResult,
+    OperatingPoint,
+    PassageSettings,
+    PassageSummary,
+    RewardWeights,
+    evaluate,
+    evaluate_many,
+    process_simulator,
+)
+from .objective import DesignObjective
+from .spaces import DesignSpace, ObservationLayout, ScenarioDistribution
+
+__version__ = "0.1.0"
+
+ENV_IDS: dict[str, dict] = {
+    "CrossingDesign-v0": {},
+    "CrossingWingRail-v0": {"design": "wing_rail"},
+    "CrossingPadStiffness-v0": {"design": "pad_stiffness"},
+    "CrossingWingRailPad-v0": {"design": "both"},
+    "CrossingDesignRobust-v0": {"scenarios": "robust"},
+}
+"""Registered ids and their default keyword arguments (``crossing_env.env`` has the specification)."""
+
+ENTRY_POINT = "crossing_env.env:CrossingDesignEnv"
+
+
+def register_envs() -> bool:
+    """Register :data:`ENV_IDS` with Gymnasium unless already registered; False when gymnasium is missing."""
+    try:
+        import gymnasium
+    except ImportError:
+        return False
+    for env_id, kwargs in ENV_IDS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=dict(kwargs))
+    return True
+
+
+def __getattr__(name: str):
+    if name == "CrossingDesignEnv":
+        from .env import CrossingDesignEnv
+
+        return CrossingDesignEnv
+    raise AttributeError(f"module 'crossing_env' has no attribute {name!r}")
+
+
+register_envs()
+
+__all__ = [
+    "CrossingDesignEnv", "Design", "DesignObjective", "DesignSpace", "ENV_IDS", "EnvSimulator", "EvaluationResult",
+    "ObservationLayout", "OperatingPoint", "PAPER_STRETCH", "PassageSettings", "PassageSummary", "REFERENCE",
+    "ROBUST_SET", "RewardWeights", "SHORT_STRETCH", "ScenarioDistribution", "evaluate", "evaluate_many",
+    "process_simulator", "register_envs",
+]  # fmt: skip

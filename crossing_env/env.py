@@ -1,0 +1,336 @@
+"""``CrossingDesignEnv``: redesign a railway crossing to cut the wheel–rail impact load.
+
+Specification (crossing_env v0)
+===============================
+
+Ids (registered on ``import crossing_env``; ``gymnasium.make("crossing_env:<id>", **kwargs)`` works in any
+process, including spawn/forkserver children):
+
+=============================  ===============================================================
+``CrossingDesign-v0``          the general id; ``design=`` "wing_rail" (default), "pad_stiffness", "both"
+``CrossingWingRail-v0``        ``design="wing_rail"``
+``CrossingPadStiffness-v0``    ``design="pad_stiffness"``
+``CrossingWingRailPad-v0``     ``design="both"``
+``CrossingDesignRobust-v0``    ``scenarios="robust"`` (any ``design=``)
+=============================  ===============================================================
+
+Every keyword below can be given to ``gymnasium.make``; invalid values raise
+``sim_core._validate.ParameterError`` (a ``ValueError``) at construction, naming the argument.
+
+Episode. ``horizon=1`` (default) is one-shot design: the action *is* the design, one evaluation is
+simulated and the episode terminates (``terminated=True``). ``horizon=H>1`` is iterative redesign: the
+episode starts from the nominal design (or ``reset(options={"design": ...})``), each action changes the
+current design by ``redesign_step · action`` in unit coordinates (clipped to [-1, 1]), each step is scored,
+and the episode truncates after H steps (``truncated=True``, never ``terminated``). With ``horizon > 1``
+the initial design is also simulated at reset (``reset_passage=None`` → auto; set True/False to force), so
+the first observation holds its passage summary.
+
+Action: ``Box(-1, 1, (dim,), float32)`` — see :mod:`crossing_env.spaces` for the scaling.
+
+* ``design="wing_rail"``: dim = ``n_control`` (default 6) wing-rail height offsets, ``a · max_offset``
+  (default ±3 mm) at control points over ``wing_zone`` (default 46.4–47.8 m, TCP at 47.2 m), a smooth
+  cubic B-spline correction (:class:`sim_core.geometry.HeightDesign`);
+* ``design="pad_stiffness"``: dim = 1, the rail-pad stiffness of the transition zone on a log scale over
+  ``pad_range`` (default 60–480 kN/mm; the rest of the panel in proportion, damping proportional), snapped
+  to ``pad_levels`` (default 25) levels;
+* ``design="both"``: dim = ``n_control + 1`` (pad last).
+
+Out-of-range actions are clipped to [-1, 1] and flagged (``info["action_clipped"]``); NaN/inf or a wrong
+shape raise ``ParameterError``. Stepping before ``reset`` or after the episode ended raises RuntimeError.
+
+Scenario (operating conditions: speed, wheel profile, lateral offset), ``scenarios=``:
+
+* ``"random"`` (default): drawn at every reset from ``self.np_random`` by a
+  :class:`~crossing_env.spaces.ScenarioDistribution` (default speed uniform 80–120 km/h; wheels S1002 /
+  hollow 2 mm / hollow 4 mm with weights 0.5/0.3/0.2; Δy normal(0, 1.5 mm) clipped to −3.5…+5 mm); pass
+  a ``ScenarioDistribution`` (or a dict of its fields) to change it;
+* ``"reference"``: the paper's case (S1002, 100 km/h, Δy = 0); an :class:`~crossing_env.OperatingPoint`:
+  that point;
+* ``"robust"``: the fixed representative set :data:`crossing_env.ROBUST_SET` (9 passages: the three wheels
+  in a Latin square with (100 km/h, 0), (120 km/h, −2 mm), (80 km/h, +2 mm)); a sequence of
+  OperatingPoints: that set. A set is scored together, ``aggregate="mean"`` (default) or ``"worst"``.
+* ``reset(options={"scenario": ...})`` fixes the scenario (any of the forms above except "random") for
+  that episode.
+
+Observation: ``Box(low, high, (dim + 15,), float32)``, finite bounds, values clipped to them — the current
+design in unit coordinates, the scenario encoding (6) and a summary of the last passage (8) and the
+progress (1); :class:`crossing_env.spaces.ObservationLayout` lists every element with its bounds.
+
+Reward (a Python float): ``-(impact_ratio + manufacturability_weight · violation + pressure_weight ·
+max_contact_pressure / 1 GPa)`` with impact_ratio = impact load / static wheel load (98.1 kN), aggregated
+over a scenario set; violation = the manufacturability violation of the wing-rail correction (0 when
+within slope 1:50 and curvature 0.5 1/m; :mod:`crossing_env.evaluate`). Defaults:
+``manufacturability_weight=1``, ``pressure_weight=0``. With ``horizon > 1`` every step is rewarded with
+the score of the current design.
+
+``info`` (reset and step): ``scenario`` (dict, or list of dicts for a set), ``design`` (physical units,
+SI: offsets [m], zone [m], pad stiffness [N/m]), ``design_unit``; after a passage also
+``impact_load_N`` (aggregated like the reward), ``impact_loads_N`` (per passage), ``impact_ratio``,
+``reward_terms`` (every term and the reward), ``diagnostics`` (per passage: impact position, transition
+position, max contact pressure, flight steps, steps, contact-grid max_approach; manufacturability: feasible,
+max slope, max curvature, violation), ``evaluation`` (the :class:`~crossing_env.EvaluationResult`), and on
+step ``action_clipped``, ``design_clipped``.
+
+Simulation (``fidelity=``, ``stretch=``): ``fidelity`` is a sim_core preset, "default" (default), "fast" or
+"paper"; ``stretch`` is "short" (default: 46.0–49.0 m, 3 m around the crossing; the impact load agrees with
+the paper's 20 m stretch to ~2e-5 on the reference case), "paper" (37.2–57.2 m) or ``(x_start,
+distance)`` in m. The wing zone must lie inside the stretch. Each env instance holds one
+:class:`~crossing_env.evaluate.EnvSimulator` (track models per pad stiffness are cached in memory and on
+disk under ``$CROSSING_SIM_CACHE``); the score of a design does not depend on what the env simulated before.
+
+Rendering: ``render_mode="rgb_array"`` returns an (540, 720, 3) uint8 image of the force trace (total,
+wing, nose), wheel trajectory and wing-rail profile of the last passage (:mod:`crossing_env.render`);
+``gymnasium.make(..., render_mode="human")`` applies Gymnasium's own ``HumanRendering`` wrapper (needs
+pygame).
+
+Pickling: an env pickles with its full state (seeded generator, scenario, design, last result) but
+without its simulator, which is rebuilt lazily; an unpickled env continues identically.
+
+Version history
+---------------
+* v0: first version (crossing_env 0.1.0).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from sim_core._validate import ParameterError, require_in_range, require_int, require_nonnegative
+
+from .evaluate import (
+    AGGREGATES,
+    STRETCHES,
+    Design,
+    EnvSimulator,
+    EvaluationResult,
+    OperatingPoint,
+    PassageSettings,
+    RewardWeights,
+    evaluate,
+    resolve_scenarios,
+)
+from .spaces import DesignSpace, ObservationLayout, ScenarioDistribution
+
+__all__ = ["CrossingDesignEnv"]
+
+
+def _settings(fidelity: Any, stretch: Any) -> PassageSettings:
+    if isinstance(stretch, str):
+        if stretch not in STRETCHES:
+            raise ParameterError(f"stretch must be one of {sorted(STRETCHES)} or (x_start, distance) in m, got {stretch!r}")
+        x_start, distance = STRETCHES[stretch]
+    else:
+        try:
+            x_start, distance = (float(v) for v in stretch)
+        except (TypeError, ValueError):
+            raise ParameterError(f"stretch must be one of {sorted(STRETCHES)} or (x_start, distance) in m, "
+                                 f"got {stretch!r}") from None  # fmt: skip
+    try:
+        return PassageSettings(fidelity=fidelity, x_start=x_start, distance=distance)
+    except ParameterError as exc:
+        raise ParameterError(f"fidelity/stretch: {exc}") from None
+
+
+class CrossingDesignEnv(gym.Env):
+    """Crossing design as a Gymnasium environment. Full specification: the module docstring
+    (``help(crossing_env.env)``)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, design: str = "wing_rail", *, n_control: int = 6, max_offset: float = 3e-3,
+                 wing_zone: tuple | None = None, pad_range: tuple = (60e6, 480e6), pad_levels: int | None = 25,
+                 horizon: int = 1, redesign_step: float = 0.25, scenarios: Any = "random", aggregate: str = "mean",
+                 fidelity: str = "default", stretch: Any = "short", manufacturability_weight: float = 1.0,
+                 pressure_weight: float = 0.0, reset_passage: bool | None = None, render_mode: str | None = None):  # fmt: skip
+        kw = {"mode": design, "n_control": n_control, "max_offset": max_offset, "pad_range": pad_range,
+              "pad_levels": pad_levels}  # fmt: skip
+        if wing_zone is not None:
+            kw["wing_zone"] = wing_zone
+        self.design_space = DesignSpace(**kw)
+        self.horizon = require_int("horizon", horizon, minimum=1)
+        self.redesign_step = require_in_range("redesign_step", redesign_step, 1e-3, 2.0)
+        if aggregate not in AGGREGATES:
+            raise ParameterError(f"aggregate must be one of {list(AGGREGATES)}, got {aggregate!r}")
+        self.aggregate = aggregate
+        self.settings = _settings(fidelity, stretch)
+        z0, z1 = self.design_space.wing_zone
+        if self.design_space.has_wing and not (self.settings.x_start <= z0 and z1 <= self.settings.x_end):
+            raise ParameterError(f"wing_zone {z0:g}–{z1:g} m must lie inside the stretch "
+                                 f"{self.settings.x_start:g}–{self.settings.x_end:g} m")  # fmt: skip
+        try:
+            self.weights = RewardWeights(manufacturability=require_nonnegative("manufacturability_weight",
+                                                                               manufacturability_weight),
+                                         pressure=require_nonnegative("pressure_weight", pressure_weight))  # fmt: skip
+        except ParameterError as exc:
+            raise ParameterError(str(exc)) from None
+        self.distribution, self.fixed_scenarios = self._parse_scenarios(scenarios)
+        if reset_passage is not None and not isinstance(reset_passage, bool):
+            raise ParameterError(f"reset_passage must be None, True or False, got {reset_passage!r}")
+        self.reset_passage = (self.horizon > 1) if reset_passage is None else reset_passage
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ParameterError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+
+        self.observation_layout = ObservationLayout(self.design_space.dim)
+        self.action_space = self.design_space.action_space()
+        self.observation_space = self.observation_layout.space()
+
+        self._sim: EnvSimulator | None = None
+        self._points: tuple[OperatingPoint, ...] | None = None
+        self._design: Design = self.design_space.nominal_design()
+        self._unit = self.design_space.to_unit(self._design)
+        self._result: EvaluationResult | None = None
+        self._t = 0
+        self._done = True
+
+    # -- configuration ---------------------------------------------------------------------------------
+    @staticmethod
+    def _parse_scenarios(scenarios):
+        if isinstance(scenarios, str) and scenarios == "random":
+            return ScenarioDistribution(), None
+        if isinstance(scenarios, ScenarioDistribution):
+            return scenarios, None
+        if isinstance(scenarios, dict) and not set(scenarios) <= {"speed", "wheel", "lateral_offset"}:
+            try:
+                return ScenarioDistribution.from_dict(scenarios), None
+            except ParameterError as exc:
+                raise ParameterError(f"scenarios: {exc}") from None
+        try:
+            return None, resolve_scenarios(scenarios)
+        except ParameterError as exc:
+            raise ParameterError(f"scenarios: {exc} (or 'random' / a ScenarioDistribution)") from None
+
+    @property
+    def current_design(self) -> Design:
+        return self._design
+
+    @property
+    def scenario(self) -> tuple[OperatingPoint, ...] | None:
+        """The operating point(s) of the current episode."""
+        return self._points
+
+    @property
+    def last_result(self) -> EvaluationResult | None:
+        return self._result
+
+    def simulator(self) -> EnvSimulator:
+        if self._sim is None:
+            self._sim = EnvSimulator()
+        return self._sim
+
+    # -- Gymnasium API -----------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"scenario", "design"}
+        if unknown:
+            raise ParameterError(f"reset: unknown option(s) {sorted(unknown)}; allowed: 'scenario', 'design'")
+        if options.get("scenario") is not None:
+            try:
+                self._points = resolve_scenarios(options["scenario"])
+            except ParameterError as exc:
+                raise ParameterError(f"reset option 'scenario': {exc}") from None
+        elif self.distribution is not None:
+            self._points = (self.distribution.sample(self.np_random),)
+        else:
+            self._points = self.fixed_scenarios
+        design = options.get("design")
+        if design is None:
+            self._design = self.design_space.nominal_design()
+        elif isinstance(design, Design):
+            self._design = self.design_space.to_design(self.design_space.to_unit(design))
+        else:
+            try:
+                self._design = self.design_space.to_design(design)
+            except ParameterError as exc:
+                raise ParameterError(f"reset option 'design': {exc}") from None
+        self._unit = self.design_space.to_unit(self._design)
+        self._t = 0
+        self._done = False
+        self._result = self._evaluate(self._design) if self.reset_passage else None
+        info = self._info(self._result)
+        return self._obs(), info
+
+    def step(self, action):
+        if self._points is None or self._done:
+            raise RuntimeError("CrossingDesignEnv.step: call reset() first (the episode has not started or is over)")
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(f"action must be an array of {self.design_space.dim} numbers, got {action!r}") from None
+        if a.shape != self.action_space.shape:
+            raise ParameterError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(f"action contains NaN or inf: {a.tolist()}")
+        clipped = np.clip(a, -1.0, 1.0)
+        action_clipped = bool(np.any(clipped != a))
+        if self.horizon == 1:
+            unit, design_clipped = clipped, False
+        else:
+            target = self._unit + self.redesign_step * clipped
+            unit = np.clip(target, -1.0, 1.0)
+            design_clipped = bool(np.any(unit != target))
+        self._design = self.design_space.to_design(unit)
+        self._unit = self.design_space.to_unit(self._design)
+        self._result = self._evaluate(self._design)
+        self._t += 1
+        terminated = self.horizon == 1
+        truncated = (not terminated) and self._t >= self.horizon
+        self._done = terminated or truncated
+        info = self._info(self._result)
+        info["action_clipped"] = action_clipped
+        info["design_clipped"] = design_clipped
+        return self._obs(), float(self._result.reward), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("CrossingDesignEnv.render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from .render import render_frame
+
+        return render_frame(self._design, self.settings, self._result, title=self.design_space.mode)
+
+    def close(self):
+        self._sim = None
+
+    # -- helpers -----------------------------------------------------------------------------------------
+    def _evaluate(self, design: Design) -> EvaluationResult:
+        return evaluate(design, self._points, settings=self.settings, weights=self.weights, aggregate=self.aggregate,
+                        simulator=self.simulator(), traces=self.render_mode is not None)  # fmt: skip
+
+    def _obs(self) -> np.ndarray:
+        progress = self._t / self.horizon
+        return self.observation_layout.encode(self._unit, self._points, self._result, progress)
+
+    def _info(self, result: EvaluationResult | None) -> dict:
+        pts = self._points
+        info: dict[str, Any] = {
+            "scenario": pts[0].to_dict() if len(pts) == 1 else [p.to_dict() for p in pts],
+            "design": self._design.to_dict(),
+            "design_unit": tuple(float(v) for v in self._unit),
+        }
+        if result is not None:
+            info.update({
+                "impact_load_N": result.impact_load,
+                "impact_loads_N": tuple(p.impact_load for p in result.passages),
+                "impact_ratio": result.impact_ratio,
+                "reward_terms": result.reward_terms(),
+                "diagnostics": {
+                    "passages": [{k: v for k, v in p.to_dict().items() if k not in ("wall_time", "operating_point")}
+                                 for p in result.passages],
+                    "feasible": result.feasible, "violation": result.violation, "max_slope": result.max_slope,
+                    "max_curvature": result.max_curvature, "aggregate": result.aggregate,
+                    "fidelity": self.settings.fidelity_name,
+                },
+                "evaluation": result,
+            })  # fmt: skip
+        return info
+
+    # -- pickling ----------------------------------------------------------------------------------------
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_sim"] = None  # rebuilt lazily: track models reload from the disk cache
+        return state

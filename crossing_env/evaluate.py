@@ -1,0 +1,632 @@
+"""Pure, picklable evaluation of a crossing design: ``evaluate(design, scenarios) -> EvaluationResult``.
+
+This is the one scoring function of the project. The Gymnasium environments call it for every step, and
+black-box optimisers (CMA-ES, optuna, DE — ``agents/``) call it directly, in parallel processes, through
+:class:`DesignObjective`. Nothing here imports gymnasium.
+
+Objects (all small frozen dataclasses with an exact JSON round-trip, ``to_json`` / ``from_json``):
+
+* :class:`Design` — the design levers in SI units: wing-rail height offsets [m] at K control points over a
+  zone [m] (a :class:`~sim_core.geometry.HeightDesign`), and the rail-pad stiffness [N/m] of the crossing's
+  transition zone (sleepers 71–87; the rest of the panel scaled in proportion, damping proportional —
+  :class:`sim_core.interaction.Scenario`).
+* :class:`OperatingPoint` — the operating conditions of one passage: speed [m/s], wheel profile name,
+  lateral wheelset offset [m]. :data:`REFERENCE` is the paper's case, :data:`ROBUST_SET` the fixed
+  representative set.
+* :class:`PassageSettings` — how a passage is simulated: fidelity preset and simulated stretch.
+* :class:`RewardWeights` — weights of the penalty terms.
+* :class:`EvaluationResult` — per-passage :class:`PassageSummary` records, the aggregate over the
+  scenarios, every objective term, the objective (to minimise) and ``reward = -objective``.
+
+The objective
+-------------
+::
+
+    objective = A(impact_load / static_load)                         # "impact ratio", aggregated
+              + weights.manufacturability * violation                # 0 for a manufacturable design
+              + weights.pressure * A(max_contact_pressure) / weights.pressure_reference
+    reward    = -objective
+
+``A`` is the aggregate over the scenarios: ``"mean"`` (default) or ``"worst"`` (the maximum). ``violation``
+is :attr:`sim_core.geometry.Manufacturability.violation` of the wing-rail correction: ``max(0,
+max|slope|/limit - 1) + max(0, max|curvature|/limit - 1)`` with the documented limits slope 1:50 and
+curvature 0.5 1/m (:mod:`sim_core.geometry.design`); it is 0 for a design with no wing-rail correction.
+The pressure term is off by default (``weights.pressure = 0``).
+
+The robust scenario set
+-----------------------
+:data:`ROBUST_SET` is a 3 × 3 Latin square over the wheel profiles (S1002, hollow-worn 2 mm, hollow-worn
+4 mm — the paper's three wheels) and three (speed, lateral offset) levels: (100 km/h, 0 mm) — the paper's
+reference —, (120 km/h, −2 mm: towards the track centre, deeper dip, faster) and (80 km/h, +2 mm: the
+paper's "earlier, smoother transfer" case). Every wheel meets every speed level and every offset level
+exactly once, so the set weighs worn wheels as crossing designers do with a representative wheel set,
+in 9 passages instead of 27.
+
+Determinism
+-----------
+A result depends only on its inputs: never on which process computes it or what that process evaluated
+before. Each process keeps one :class:`sim_core.interaction.Simulator`, created lazily, holding only
+reusable objects whose use does not change results (track models per fidelity and pad stiffness, crossing
+surfaces, contact geometries), with bounded memory. ``sim_core``'s contact tables (tabulated contact for
+gaps met on consecutive steps) *do* make a passage depend on the passages before it on the same
+Simulator (they are built on a gap's second occurrence and then reused from its first, ~1e-5 relative
+difference in the force), so they are cleared before every passage: each passage runs exactly as on a
+fresh Simulator.
+
+Contact-grid retry. ``sim_core`` raises when the wheel's approach exceeds the contact grid's
+``max_approach`` (0.5 mm in the presets) — this happens for rough designs that make the wheel land hard.
+Such a passage is re-run with ``max_approach`` raised to 1.5 mm and then 4.5 mm (a larger potential
+contact area; same physics); the value used is reported in :attr:`PassageSummary.max_approach`. The retry
+is a deterministic function of the inputs.
+
+Version history
+---------------
+* 0 (crossing_env v0): first version.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from sim_core._validate import ParameterError, require_finite, require_in_range, require_nonnegative, require_positive
+from sim_core.contact.table import BoundedCache
+from sim_core.fidelity import FIDELITY, Fidelity, resolve_fidelity
+from sim_core.geometry import HeightDesign, Manufacturability, default_wing_zone
+from sim_core.interaction import REFERENCE_PAD_STIFFNESS, WHEEL_NAMES, Scenario, SimulationResult, Simulator
+
+KMH = 1.0 / 3.6  # m/s per km/h
+X_TCP = 47.2  # m, theoretical crossing point of the default crossing
+PAD_STIFFNESS_RANGE = (60e6, 480e6)  # N/m: the paper's parameter study, 60–480 kN/mm
+LATERAL_OFFSET_RANGE = (-3.5e-3, 5.0e-3)  # m: flange-back / flange contact limits of the model
+SPEED_RANGE = (5.0, 100.0)  # m/s accepted by OperatingPoint (18–360 km/h)
+DEFAULT_MAX_OFFSET = 3e-3  # m
+MAX_APPROACH_RETRIES = (1.5e-3, 4.5e-3)  # m
+
+
+# ------------------------------------------------------------------------------------------------------------
+# JSON helpers
+# ------------------------------------------------------------------------------------------------------------
+
+
+def _plain(value: Any) -> Any:
+    """JSON-ready form of a field value (tuples → lists, dataclasses → their to_dict)."""
+    if hasattr(value, "to_dict") and dataclasses.is_dataclass(value):
+        return value.to_dict()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"non-finite value {value!r} cannot be written to JSON")
+    return value
+
+
+class _JsonMixin:
+    def to_dict(self) -> dict:
+        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self) if f.metadata.get("json", True)}
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False, **kw)
+
+    @classmethod
+    def from_json(cls, text: str):
+        return cls.from_dict(json.loads(text))
+
+    @classmethod
+    def from_dict(cls, d: dict):
+        names = {f.name for f in dataclasses.fields(cls) if f.init}
+        unknown = set(d) - names
+        if unknown:
+            raise ParameterError(f"{cls.__name__}.from_dict: unknown field(s) {sorted(unknown)}")
+        return cls(**d)
+
+
+def _as_float_tuple(name: str, values) -> tuple[float, ...]:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a sequence of real numbers, got {values!r}") from None
+    arr = arr.reshape(1) if arr.ndim == 0 else arr
+    if arr.ndim != 1:
+        raise ParameterError(f"{name} must be a 1-D sequence, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} contains NaN or inf")
+    return tuple(float(v) for v in arr)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Inputs
+# ------------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class OperatingPoint(_JsonMixin):
+    """Operating conditions of one passage (SI units).
+
+    speed [m/s] (default 100 km/h; accepted 5–100 m/s); wheel: ``"S1002"``, ``"hollow_2mm"`` or
+    ``"hollow_4mm"``; lateral_offset [m] (Δy; negative towards the track centre; accepted −3.5…+5 mm, the
+    range before flange-back / flange contact in the model).
+    """
+
+    speed: float = 100.0 * KMH
+    wheel: str = "S1002"
+    lateral_offset: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "speed", require_in_range("OperatingPoint.speed", self.speed, *SPEED_RANGE, unit="m/s"))
+        if self.wheel not in WHEEL_NAMES:
+            raise ParameterError(f"OperatingPoint.wheel must be one of {list(WHEEL_NAMES)}, got {self.wheel!r}")
+        object.__setattr__(self, "lateral_offset", require_in_range("OperatingPoint.lateral_offset", self.lateral_offset,
+                                                                    *LATERAL_OFFSET_RANGE, unit="m"))  # fmt: skip
+
+    @property
+    def speed_kmh(self) -> float:
+        return self.speed * 3.6
+
+    def label(self) -> str:
+        return f"{self.wheel} {self.speed_kmh:.0f} km/h, dy {self.lateral_offset * 1e3:+.1f} mm"
+
+
+REFERENCE = OperatingPoint()
+"""The paper's reference case: S1002, 100 km/h, Δy = 0."""
+
+ROBUST_SET: tuple[OperatingPoint, ...] = tuple(
+    OperatingPoint(speed * KMH, wheel, dy)
+    for wheel, levels in (
+        ("S1002", ((100.0, 0.0), (120.0, -2e-3), (80.0, 2e-3))),
+        ("hollow_2mm", ((120.0, -2e-3), (80.0, 2e-3), (100.0, 0.0))),
+        ("hollow_4mm", ((80.0, 2e-3), (100.0, 0.0), (120.0, -2e-3))),
+    )
+    for speed, dy in levels
+)
+"""The fixed representative set (module docstring): 3 wheels × 3 (speed, offset) levels, a Latin square."""
+
+
+@dataclass(frozen=True)
+class Design(_JsonMixin):
+    """A crossing design in SI units.
+
+    wing_offsets [m]: wing-rail height correction at K control points (``()`` = the nominal wing rail),
+    each within ``±max_offset``; positive raises the rail. wing_zone [m]: the zone of the correction along
+    the track (default 46.4–47.8 m, :func:`sim_core.geometry.default_wing_zone`). max_offset [m]: the bound
+    of the offsets (default 3 mm). pad_stiffness [N/m]: rail pads of the transition zone, within
+    60–480 kN/mm (default 120 kN/mm, the paper's); the rest of the panel is scaled in proportion, damping
+    proportional.
+    """
+
+    wing_offsets: tuple = ()
+    wing_zone: tuple = default_wing_zone(X_TCP)
+    max_offset: float = DEFAULT_MAX_OFFSET
+    pad_stiffness: float = REFERENCE_PAD_STIFFNESS
+
+    def __post_init__(self):
+        object.__setattr__(self, "wing_offsets", _as_float_tuple("Design.wing_offsets", self.wing_offsets))
+        zone = _as_float_tuple("Design.wing_zone", self.wing_zone)
+        if len(zone) != 2 or not zone[1] - zone[0] >= 0.05:
+            raise ParameterError(f"Design.wing_zone must be (start, end) with end >= start + 0.05 m, got {self.wing_zone}")
+        object.__setattr__(self, "wing_zone", zone)
+        require_in_range("Design.max_offset", self.max_offset, 1e-5, 0.02, unit="m")
+        object.__setattr__(self, "max_offset", float(self.max_offset))
+        for i, v in enumerate(self.wing_offsets):
+            require_in_range(f"Design.wing_offsets[{i}]", v, -self.max_offset, self.max_offset, unit="m")
+        object.__setattr__(self, "pad_stiffness", require_in_range("Design.pad_stiffness", self.pad_stiffness,
+                                                                   *PAD_STIFFNESS_RANGE, unit="N/m"))  # fmt: skip
+
+    @property
+    def n_control(self) -> int:
+        return len(self.wing_offsets)
+
+    def height_design(self) -> HeightDesign | None:
+        """The wing-rail correction as a :class:`~sim_core.geometry.HeightDesign` (None = nominal)."""
+        if not self.wing_offsets:
+            return None
+        return HeightDesign(self.wing_offsets, self.wing_zone[0], self.wing_zone[1], max_offset=self.max_offset,
+                            name="wing")  # fmt: skip
+
+    def manufacturability(self) -> Manufacturability | None:
+        hd = self.height_design()
+        return hd.manufacturability() if hd is not None else None
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Design":
+        d = dict(d)
+        for key in ("wing_offsets", "wing_zone"):
+            if key in d:
+                d[key] = tuple(d[key])
+        return super().from_dict(d)
+
+
+@dataclass(frozen=True)
+class PassageSettings(_JsonMixin):
+    """How one passage is simulated.
+
+    fidelity: a :data:`sim_core.fidelity.FIDELITY` preset name (``"fast"``, ``"default"``, ``"paper"``) or a
+    :class:`sim_core.fidelity.Fidelity`; x_start [m], distance [m]: the simulated stretch. The default
+    (:data:`SHORT_STRETCH`, 46.0–49.0 m) starts 0.4 m before the wing-rail design zone and ends 1.8 m after
+    the TCP; its impact load agrees with a 5 m stretch from 45.0 m to ~2e-5 on the reference case. The
+    paper's stretch is :data:`PAPER_STRETCH` (37.2–57.2 m). The impact load is sought over the part of
+    sim_core's impact zone (TCP −1 m … +2.5 m) that lies inside the stretch.
+    """
+
+    fidelity: Any = "default"
+    x_start: float = 46.0
+    distance: float = 3.0
+
+    def __post_init__(self):
+        if isinstance(self.fidelity, dict):
+            object.__setattr__(self, "fidelity", Fidelity(**self.fidelity))
+        if not isinstance(self.fidelity, Fidelity) and self.fidelity not in FIDELITY:
+            raise ParameterError(f"PassageSettings.fidelity must be one of {sorted(FIDELITY)} or a sim_core Fidelity, "
+                                 f"got {self.fidelity!r}")  # fmt: skip
+        object.__setattr__(self, "x_start", require_finite("PassageSettings.x_start", self.x_start))
+        object.__setattr__(self, "distance", require_in_range("PassageSettings.distance", self.distance, 0.1, 40.0, unit="m"))
+        lo, hi = X_TCP - 1.0, X_TCP + 2.5
+        if not (self.x_start < hi and self.x_start + self.distance > lo):
+            raise ParameterError(
+                f"PassageSettings: the stretch {self.x_start:g}–{self.x_end:g} m misses the impact zone {lo:g}–{hi:g} m")
+        if self.x_start < 37.0:
+            raise ParameterError(f"PassageSettings.x_start must be >= 37.0 m (the track model and the force history "
+                                 f"before the start must fit), got {self.x_start:g}")  # fmt: skip
+
+    @property
+    def x_end(self) -> float:
+        return self.x_start + self.distance
+
+    @property
+    def fidelity_settings(self) -> Fidelity:
+        return resolve_fidelity(self.fidelity)
+
+    @property
+    def fidelity_name(self) -> str:
+        return self.fidelity_settings.name
+
+    def to_dict(self) -> dict:
+        d = super().to_dict()
+        if isinstance(self.fidelity, Fidelity):
+            d["fidelity"] = dataclasses.asdict(self.fidelity)
+        return d
+
+
+SHORT_STRETCH = (46.0, 3.0)
+PAPER_STRETCH = (37.2, 20.0)
+STRETCHES = {"short": SHORT_STRETCH, "paper": PAPER_STRETCH}
+
+
+@dataclass(frozen=True)
+class RewardWeights(_JsonMixin):
+    """Weights of the objective's penalty terms (module docstring).
+
+    manufacturability [-]: multiplies the manufacturability violation (default 1: a design twice as steep
+    as the slope limit costs as much as a static load of impact); pressure [-]: multiplies
+    ``max_contact_pressure / pressure_reference`` (default 0: off); pressure_reference [Pa] (default 1 GPa).
+    """
+
+    manufacturability: float = 1.0
+    pressure: float = 0.0
+    pressure_reference: float = 1e9
+
+    def __post_init__(self):
+        object.__setattr__(self, "manufacturability", require_nonnegative("RewardWeights.manufacturability",
+                                                                          self.manufacturability))  # fmt: skip
+        object.__setattr__(self, "pressure", require_nonnegative("RewardWeights.pressure", self.pressure))
+        object.__setattr__(self, "pressure_reference", require_positive("RewardWeights.pressure_reference",
+                                                                        self.pressure_reference))  # fmt: skip
+
+
+AGGREGATES = ("mean", "worst")
+
+
+# ------------------------------------------------------------------------------------------------------------
+# Results
+# ------------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PassageTrace:
+    """Arrays of one passage for plotting (not part of the JSON form): x [m], contact_force, force_wing,
+    force_nose [N], wheel_trajectory [m, up]."""
+
+    x: np.ndarray
+    contact_force: np.ndarray
+    force_wing: np.ndarray
+    force_nose: np.ndarray
+    wheel_trajectory: np.ndarray
+
+    @classmethod
+    def from_result(cls, r: SimulationResult) -> "PassageTrace":
+        arrays = {}
+        for name in ("x", "contact_force", "force_wing", "force_nose", "wheel_trajectory"):
+            a = np.array(getattr(r, name), dtype=float)
+            a.setflags(write=False)
+            arrays[name] = a
+        return cls(**arrays)
+
+
+@dataclass(frozen=True)
+class PassageSummary(_JsonMixin):
+    """One simulated passage.
+
+    impact_load [N] (peak contact force in the impact zone), static_load [N], impact_ratio [-] =
+    impact_load / static_load, impact_position [m], transition_position [m] (first x where the nose
+    carries half the load; None when that does not happen within the stretch), max_contact_pressure [Pa],
+    flight_steps (time steps without contact), n_steps, max_approach [m] (of the contact grid, see the
+    retry in the module docstring), wall_time [s] (informative; excluded from equality).
+    """
+
+    operating_point: OperatingPoint
+    impact_load: float
+    static_load: float
+    impact_ratio: float
+    impact_position: float
+    transition_position: float | None
+    max_contact_pressure: float
+    flight_steps: int
+    n_steps: int
+    max_approach: float
+    wall_time: float = field(default=0.0, compare=False)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PassageSummary":
+        d = dict(d)
+        d["operating_point"] = OperatingPoint.from_dict(d["operating_point"])
+        return super().from_dict(d)
+
+
+@dataclass(frozen=True)
+class EvaluationResult(_JsonMixin):
+    """The score of one design over one or more operating points (module docstring for the objective).
+
+    passages: one :class:`PassageSummary` per operating point, in order; impact_ratio, impact_load [N],
+    max_contact_pressure [Pa]: aggregated over the passages (``aggregate``); impact_ratio_mean /
+    impact_ratio_worst: both aggregates, always; violation: manufacturability violation of the wing-rail
+    correction (0 without one); feasible: within both manufacturing limits; manufacturability_penalty,
+    pressure_penalty: the weighted terms; objective (minimise); traces: arrays per passage when requested
+    (``evaluate(..., traces=True)``), excluded from equality and JSON.
+    """
+
+    design: Design
+    settings: PassageSettings
+    weights: RewardWeights
+    aggregate: str
+    passages: tuple
+    impact_ratio: float
+    impact_load: float
+    max_contact_pressure: float
+    impact_ratio_mean: float
+    impact_ratio_worst: float
+    violation: float
+    feasible: bool
+    max_slope: float
+    max_curvature: float
+    manufacturability_penalty: float
+    pressure_penalty: float
+    objective: float
+    wall_time: float = field(default=0.0, compare=False)
+    traces: tuple = field(default=(), compare=False, repr=False, metadata={"json": False})
+
+    @property
+    def reward(self) -> float:
+        """``-objective`` (a Python float)."""
+        return -self.objective
+
+    def reward_terms(self) -> dict:
+        """Every term of the reward: ``reward = -(impact_ratio + manufacturability_penalty + pressure_penalty)``."""
+        return {"impact_ratio": self.impact_ratio, "manufacturability_penalty": self.manufacturability_penalty,
+                "pressure_penalty": self.pressure_penalty, "reward": self.reward}  # fmt: skip
+
+    @property
+    def worst_passage(self) -> int:
+        """Index of the passage with the largest impact ratio."""
+        return int(np.argmax([p.impact_ratio for p in self.passages]))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "EvaluationResult":
+        d = dict(d)
+        d["design"] = Design.from_dict(d["design"])
+        d["settings"] = PassageSettings.from_dict(d["settings"])
+        d["weights"] = RewardWeights.from_dict(d["weights"])
+        d["passages"] = tuple(PassageSummary.from_dict(p) for p in d["passages"])
+        return super().from_dict(d)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The per-process simulator
+# ------------------------------------------------------------------------------------------------------------
+
+
+class EnvSimulator(Simulator):
+    """A :class:`sim_core.interaction.Simulator` with bounded memory for long optimisation/RL runs.
+
+    ``sim_core``'s Simulator keeps every crossing surface (~12 MB each), contact geometry and track model
+    it ever built; an RL run builds one surface per wing-rail design. Here they are kept in insertion-order
+    bounded caches (the oldest entries are dropped and rebuilt deterministically when needed again).
+    """
+
+    def __init__(self, *args, max_surfaces: int = 6, max_geometries: int = 24, max_tracks: int = 40, **kw):
+        super().__init__(*args, **kw)
+        # Workaround: sim_core.Simulator has no size limits; its (private) dicts are replaced by bounded ones.
+        self._surfaces = BoundedCache(max_surfaces)
+        self._geometries = BoundedCache(max_geometries)
+        self._panels = BoundedCache(max_tracks)
+
+
+
+_PROCESS_SIMULATOR: tuple[int, EnvSimulator] | None = None
+
+
+def process_simulator() -> EnvSimulator:
+    """This process's simulator (created lazily; a forked child makes its own)."""
+    global _PROCESS_SIMULATOR
+    pid = os.getpid()
+    if _PROCESS_SIMULATOR is None or _PROCESS_SIMULATOR[0] != pid:
+        _PROCESS_SIMULATOR = (pid, EnvSimulator())
+    return _PROCESS_SIMULATOR[1]
+
+
+# ------------------------------------------------------------------------------------------------------------
+# evaluate
+# ------------------------------------------------------------------------------------------------------------
+
+
+def resolve_scenarios(scenarios) -> tuple[OperatingPoint, ...]:
+    """``"reference"``, ``"robust"``, an :class:`OperatingPoint`, its dict, or a sequence of them → tuple."""
+    if isinstance(scenarios, str):
+        if scenarios == "reference":
+            return (REFERENCE,)
+        if scenarios == "robust":
+            return ROBUST_SET
+        raise ParameterError(f"scenarios must be 'reference', 'robust', an OperatingPoint or a sequence of them, "
+                             f"got {scenarios!r}")  # fmt: skip
+    if isinstance(scenarios, OperatingPoint):
+        return (scenarios,)
+    if isinstance(scenarios, dict):
+        return (OperatingPoint.from_dict(scenarios),)
+    try:
+        items = list(scenarios)
+    except TypeError:
+        raise ParameterError(f"scenarios must be 'reference', 'robust', an OperatingPoint or a sequence of them, "
+                             f"got {type(scenarios).__name__}") from None  # fmt: skip
+    out = []
+    for i, s in enumerate(items):
+        if isinstance(s, dict):
+            s = OperatingPoint.from_dict(s)
+        if not isinstance(s, OperatingPoint):
+            raise ParameterError(f"scenarios[{i}] must be an OperatingPoint, got {type(s).__name__}")
+        out.append(s)
+    if not out:
+        raise ParameterError("scenarios must not be empty")
+    return tuple(out)
+
+
+def make_scenario(design: Design, point: OperatingPoint, settings: PassageSettings, fidelity=None) -> Scenario:
+    """The :class:`sim_core.interaction.Scenario` of one passage."""
+    return Scenario(speed=point.speed, pad_stiffness=design.pad_stiffness, wheel=point.wheel,
+                    lateral_offset=point.lateral_offset, fidelity=fidelity or settings.fidelity,
+                    wing_design=design.height_design(), x_start=settings.x_start, distance=settings.distance)  # fmt: skip
+
+
+def _forget_passage_caches(sim: Simulator) -> None:
+    """Forget the contact tables and region gaps, whose reuse would make a passage depend on history."""
+    sim.contact_tables.clear()
+    sim.region_gaps.clear()
+
+
+def _simulate(sim: Simulator, design: Design, point: OperatingPoint, settings: PassageSettings):
+    base = settings.fidelity_settings
+    candidates = [base] + [dataclasses.replace(base, name=f"{base.name}+approach{m * 1e3:g}mm", max_approach=m)
+                           for m in MAX_APPROACH_RETRIES if m > base.max_approach]  # fmt: skip
+    for i, fid in enumerate(candidates):
+        _forget_passage_caches(sim)
+        try:
+            return sim.simulate(make_scenario(design, point, settings, fid)), fid.max_approach
+        except ParameterError as exc:
+            # Workaround: sim_core raises a plain ParameterError when the approach leaves the contact grid.
+            if "max_approach" not in str(exc) or i == len(candidates) - 1:
+                raise
+    raise AssertionError("unreachable")
+
+
+def _finite(name: str, value: float) -> float:
+    v = float(value)
+    if not math.isfinite(v):
+        raise FloatingPointError(f"evaluate: {name} is not finite ({v!r})")
+    return v
+
+
+def _summarise(r: SimulationResult, point: OperatingPoint, max_approach: float) -> PassageSummary:
+    tp = r.transition_position
+    return PassageSummary(
+        operating_point=point, impact_load=_finite("impact_load", r.impact_load),
+        static_load=_finite("static_load", r.static_load), impact_ratio=_finite("impact_ratio", r.impact_load / r.static_load),
+        impact_position=_finite("impact_position", r.impact_position),
+        transition_position=None if math.isnan(tp) else _finite("transition_position", tp),
+        max_contact_pressure=_finite("max_contact_pressure", r.max_contact_pressure),
+        flight_steps=int(r.flight_steps), n_steps=int(r.x.size), max_approach=float(max_approach),
+        wall_time=float(r.wall_time),
+    )  # fmt: skip
+
+
+def _aggregate(values: Sequence[float], how: str) -> float:
+    return float(max(values)) if how == "worst" else float(math.fsum(values) / len(values))
+
+
+def evaluate(design: Design, scenarios: Any = "reference", *, settings: PassageSettings | None = None,
+             weights: RewardWeights | None = None, aggregate: str = "mean", simulator: Simulator | None = None,
+             traces: bool = False) -> EvaluationResult:  # fmt: skip
+    """Simulate ``design`` for every operating point in ``scenarios`` and score it (module docstring).
+
+    design: a :class:`Design`; scenarios: ``"reference"`` (default), ``"robust"`` (:data:`ROBUST_SET`), an
+    :class:`OperatingPoint` or a sequence of them; settings: :class:`PassageSettings` (default fidelity
+    ``"default"`` on the short stretch); weights: :class:`RewardWeights`; aggregate: ``"mean"`` or
+    ``"worst"`` over the scenarios; simulator: the :class:`~sim_core.interaction.Simulator` to use
+    (default: this process's, :func:`process_simulator`; any Simulator gives the same result); traces: keep
+    the per-passage arrays for plotting. Pure: the result depends on the arguments only. Raises
+    ``ParameterError`` (a ValueError) for invalid arguments and ``FloatingPointError`` if the simulation
+    produced non-finite values.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(design, Design):
+        raise ParameterError(f"evaluate: design must be a crossing_env.Design, got {type(design).__name__}")
+    settings = PassageSettings() if settings is None else settings
+    weights = RewardWeights() if weights is None else weights
+    if not isinstance(settings, PassageSettings):
+        raise ParameterError(f"evaluate: settings must be a PassageSettings, got {type(settings).__name__}")
+    if not isinstance(weights, RewardWeights):
+        raise ParameterError(f"evaluate: weights must be a RewardWeights, got {type(weights).__name__}")
+    if aggregate not in AGGREGATES:
+        raise ParameterError(f"evaluate: aggregate must be one of {list(AGGREGATES)}, got {aggregate!r}")
+    points = resolve_scenarios(scenarios)
+    z0, z1 = design.wing_zone
+    if design.wing_offsets and not (settings.x_start <= z0 and z1 <= settings.x_end):
+        raise ParameterError(f"evaluate: the wing zone {z0:g}–{z1:g} m must lie inside the simulated stretch "
+                             f"{settings.x_start:g}–{settings.x_end:g} m")  # fmt: skip
+    if simulator is None:
+        sim = process_simulator()
+    elif isinstance(simulator, Simulator):
+        sim = simulator
+    else:
+        raise ParameterError(f"evaluate: simulator must be a sim_core Simulator, got {type(simulator).__name__}")
+
+    summaries, kept = [], []
+    for point in points:
+        r, max_approach = _simulate(sim, design, point, settings)
+        summaries.append(_summarise(r, point, max_approach))
+        if traces:
+            kept.append(PassageTrace.from_result(r))
+    ratios = [s.impact_ratio for s in summaries]
+    m = design.manufacturability()
+    violation = float(m.violation) if m is not None else 0.0
+    impact_ratio = _aggregate(ratios, aggregate)
+    pmax = _aggregate([s.max_contact_pressure for s in summaries], aggregate)
+    manuf_pen = weights.manufacturability * violation
+    press_pen = weights.pressure * pmax / weights.pressure_reference
+    objective = _finite("objective", impact_ratio + manuf_pen + press_pen)
+    return EvaluationResult(
+        design=design, settings=settings, weights=weights, aggregate=aggregate, passages=tuple(summaries),
+        impact_ratio=impact_ratio, impact_load=_aggregate([s.impact_load for s in summaries], aggregate),
+        max_contact_pressure=pmax, impact_ratio_mean=_aggregate(ratios, "mean"),
+        impact_ratio_worst=_aggregate(ratios, "worst"), violation=violation,
+        feasible=bool(m.feasible) if m is not None else True, max_slope=float(m.max_slope) if m is not None else 0.0,
+        max_curvature=float(m.max_curvature) if m is not None else 0.0, manufacturability_penalty=float(manuf_pen),
+        pressure_penalty=float(press_pen), objective=objective, wall_time=time.perf_counter() - t0,
+        traces=tuple(kept),
+    )  # fmt: skip
+
+
+def evaluate_many(designs: Iterable[Design], scenarios: Any = "reference", *, executor=None, **kw) -> list[EvaluationResult]:
+    """``evaluate`` for several designs, through ``executor.map`` when given (results in input order)."""
+    import functools
+
+    fn = functools.partial(evaluate, scenarios=resolve_scenarios(scenarios), **kw)
+    designs = list(designs)
+    return list(executor.map(fn, designs)) if executor is not None else [fn(d) for d in designs]

@@ -1,0 +1,20 @@
+"""Shared settings of the crossing_env tests: a coarse test fidelity on a 1.7 m stretch (~0.3 s a passage).
+
+The defaults of the environments stay realistic (fidelity "default", 46.0–49.0 m); tests pass these.
+"""
+
+from __future__ import annotations
+
+from sim_core.fidelity import Fidelity
+
+from crossing_env import PassageSettings
+
+# dt = 0.4 ms (11 mm at 100 km/h), 3 mm x 2 mm contact cells, the 300 Hz track model of the "fast" preset.
+TEST_FIDELITY = Fidelity("test", time_step=4e-4, cell_length=3e-3, cell_width=2e-3, max_frequency=300.0,
+                         history_duration=0.08, contact_tol=1e-3)  # fmt: skip
+TEST_STRETCH = (46.3, 1.7)
+TEST_SETTINGS = PassageSettings(TEST_FIDELITY, *TEST_STRETCH)
+# pad levels 60 / 120 / 240 kN/mm: the nominal track and two re-analyses, cached for the test session
+TEST_KW = {"fidelity": TEST_FIDELITY, "stretch": TEST_STRETCH, "pad_range": (60e6, 240e6), "pad_levels": 3}
+ENV_ID = "crossing_env:CrossingDesign-v0"
+MODES = ("wing_rail", "pad_stiffness", "both")
