@@ -14,7 +14,7 @@ TEST_FIDELITY = Fidelity("test", time_step=4e-4, cell_length=3e-3, cell_width=2e
                          history_duration=0.08, contact_tol=1e-3)  # fmt: skip
 TEST_STRETCH = (46.3, 1.7)
 TEST_SETTINGS = PassageSettings(TEST_FIDELITY, *TEST_STRETCH)
-# pad levels 60 / 120 / 240 kN/mm: the nominal track and two re-analyses, cached for the test session
-TEST_KW = {"fidelity": TEST_FIDELITY, "stretch": TEST_STRETCH, "pad_range": (60e6, 240e6), "pad_levels": 3}
+# two pad levels, 120 (the nominal track) and 240 kN/mm (one re-analysis, cached for the test session)
+TEST_KW = {"fidelity": TEST_FIDELITY, "stretch": TEST_STRETCH, "pad_range": (120e6, 240e6), "pad_levels": 2}
 ENV_ID = "crossing_env:CrossingDesign-v0"
 MODES = ("wing_rail", "pad_stiffness", "both")

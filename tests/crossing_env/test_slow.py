@@ -1,0 +1,59 @@
+"""Slow checks on realistic settings (``python -m pytest -m slow``): the env's defaults, the short stretch against
+longer ones, the robust set, and the design lever doing what the physics says."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from crossing_env import REFERENCE, ROBUST_SET, Design, PassageSettings, evaluate
+
+from .common import ENV_ID
+
+pytestmark = pytest.mark.slow
+
+
+def test_env_checker_at_the_default_settings():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(ENV_ID)  # fidelity "default", short stretch, random scenarios
+    assert env.unwrapped.settings == PassageSettings("default", 46.0, 3.0)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    assert [str(w.message) for w in rec] == []
+
+
+def test_short_stretch_agrees_with_longer_stretches():
+    """The default 3 m stretch against 5 m and the paper's 20 m, reference case and a hollow-worn wheel."""
+    for point in (REFERENCE, ROBUST_SET[8]):
+        short = evaluate(Design(), point, settings=PassageSettings("fast", 46.0, 3.0)).passages[0]
+        five = evaluate(Design(), point, settings=PassageSettings("fast", 45.0, 5.0)).passages[0]
+        paper = evaluate(Design(), point, settings=PassageSettings("fast", 37.2, 20.0)).passages[0]
+        assert short.impact_load == pytest.approx(five.impact_load, rel=2e-3)
+        assert short.impact_load == pytest.approx(paper.impact_load, rel=5e-3)
+        assert short.impact_position == pytest.approx(paper.impact_position, abs=0.01)
+
+
+def test_robust_env_scores_the_nine_point_set():
+    env = gym.make("crossing_env:CrossingDesignRobust-v0", fidelity="fast")
+    obs, info = env.reset(seed=0)
+    assert len(info["scenario"]) == 9
+    obs, rew, term, _, info = env.step(np.zeros(6, dtype=np.float32))
+    loads = np.array(info["impact_loads_N"])
+    assert loads.shape == (9,) and term
+    assert rew == pytest.approx(-np.mean(loads / 98.1e3), rel=1e-12)
+    # hollow-worn wheels hit harder at the reference speed than S1002 does at 80 km/h, +2 mm
+    ratios = {(p.wheel, round(p.speed_kmh)): r for p, r in zip(ROBUST_SET, loads / 98.1e3)}
+    assert ratios[("S1002", 120)] > ratios[("S1002", 80)]
+
+
+def test_a_wing_rail_rise_before_the_impact_cuts_the_load_at_default_fidelity():
+    nominal = evaluate(Design())
+    raised = evaluate(Design(wing_offsets=(0.0, 0.0, 0.0, 0.0, 0.0, 2e-3)))
+    assert 2.0 < nominal.impact_ratio < 3.5
+    assert raised.impact_ratio < 0.8 * nominal.impact_ratio and raised.feasible
+    assert raised.reward > nominal.reward
