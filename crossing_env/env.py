@@ -120,7 +120,8 @@ __all__ = ["CrossingDesignEnv"]
 def _settings(fidelity: Any, stretch: Any) -> PassageSettings:
     if isinstance(stretch, str):
         if stretch not in STRETCHES:
-            raise ParameterError(f"stretch must be one of {sorted(STRETCHES)} or (x_start, distance) in m, got {stretch!r}")
+            raise ParameterError(f"stretch must be one of {sorted(STRETCHES)} or (x_start, distance) in m, "
+                                 f"got {stretch!r}")  # fmt: skip
         x_start, distance = STRETCHES[stretch]
     else:
         try:
@@ -143,8 +144,9 @@ class CrossingDesignEnv(gym.Env):
     def __init__(self, design: str = "wing_rail", *, n_control: int = 6, max_offset: float = 3e-3,
                  wing_zone: tuple | None = None, pad_range: tuple = (60e6, 480e6), pad_levels: int | None = 25,
                  horizon: int = 1, redesign_step: float = 0.25, scenarios: Any = "random", aggregate: str = "mean",
-                 fidelity: str = "default", stretch: Any = "short", manufacturability_weight: float = 1.0,
-                 pressure_weight: float = 0.0, reset_passage: bool | None = None, render_mode: str | None = None):  # fmt: skip
+                 fidelity: Any = "default", stretch: Any = "short", manufacturability_weight: float = 1.0,
+                 pressure_weight: float = 0.0, reset_passage: bool | None = None,
+                 render_mode: str | None = None):  # fmt: skip
         kw = {"mode": design, "n_control": n_control, "max_offset": max_offset, "pad_range": pad_range,
               "pad_levels": pad_levels}  # fmt: skip
         if wing_zone is not None:
@@ -171,7 +173,8 @@ class CrossingDesignEnv(gym.Env):
             raise ParameterError(f"reset_passage must be None, True or False, got {reset_passage!r}")
         self.reset_passage = (self.horizon > 1) if reset_passage is None else reset_passage
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+            raise ParameterError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                                 f"got {render_mode!r}")  # fmt: skip
         self.render_mode = render_mode
 
         self.observation_layout = ObservationLayout(self.design_space.dim)
@@ -240,11 +243,10 @@ class CrossingDesignEnv(gym.Env):
         design = options.get("design")
         if design is None:
             self._design = self.design_space.nominal_design()
-        elif isinstance(design, Design):
-            self._design = self.design_space.to_design(self.design_space.to_unit(design))
         else:
             try:
-                self._design = self.design_space.to_design(design)
+                unit = self.design_space.to_unit(design) if isinstance(design, Design) else design
+                self._design = self.design_space.to_design(unit)
             except ParameterError as exc:
                 raise ParameterError(f"reset option 'design': {exc}") from None
         self._unit = self.design_space.to_unit(self._design)
@@ -260,7 +262,8 @@ class CrossingDesignEnv(gym.Env):
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ParameterError(f"action must be an array of {self.design_space.dim} numbers, got {action!r}") from None
+            raise ParameterError(f"action must be an array of {self.design_space.dim} numbers, "
+                                 f"got {action!r}") from None  # fmt: skip
         if a.shape != self.action_space.shape:
             raise ParameterError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):

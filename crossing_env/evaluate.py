@@ -163,11 +163,12 @@ class OperatingPoint(_JsonMixin):
     lateral_offset: float = 0.0
 
     def __post_init__(self):
-        object.__setattr__(self, "speed", require_in_range("OperatingPoint.speed", self.speed, *SPEED_RANGE, unit="m/s"))
+        speed = require_in_range("OperatingPoint.speed", self.speed, *SPEED_RANGE, unit="m/s")
+        object.__setattr__(self, "speed", speed)
         if self.wheel not in WHEEL_NAMES:
             raise ParameterError(f"OperatingPoint.wheel must be one of {list(WHEEL_NAMES)}, got {self.wheel!r}")
-        object.__setattr__(self, "lateral_offset", require_in_range("OperatingPoint.lateral_offset", self.lateral_offset,
-                                                                    *LATERAL_OFFSET_RANGE, unit="m"))  # fmt: skip
+        dy = require_in_range("OperatingPoint.lateral_offset", self.lateral_offset, *LATERAL_OFFSET_RANGE, unit="m")
+        object.__setattr__(self, "lateral_offset", dy)
 
     @property
     def speed_kmh(self) -> float:
@@ -213,7 +214,8 @@ class Design(_JsonMixin):
         object.__setattr__(self, "wing_offsets", _as_float_tuple("Design.wing_offsets", self.wing_offsets))
         zone = _as_float_tuple("Design.wing_zone", self.wing_zone)
         if len(zone) != 2 or not zone[1] - zone[0] >= 0.05:
-            raise ParameterError(f"Design.wing_zone must be (start, end) with end >= start + 0.05 m, got {self.wing_zone}")
+            raise ParameterError(f"Design.wing_zone must be (start, end) with end >= start + 0.05 m, "
+                                 f"got {self.wing_zone}")  # fmt: skip
         object.__setattr__(self, "wing_zone", zone)
         require_in_range("Design.max_offset", self.max_offset, 1e-5, 0.02, unit="m")
         object.__setattr__(self, "max_offset", float(self.max_offset))
@@ -269,11 +271,12 @@ class PassageSettings(_JsonMixin):
             raise ParameterError(f"PassageSettings.fidelity must be one of {sorted(FIDELITY)} or a sim_core Fidelity, "
                                  f"got {self.fidelity!r}")  # fmt: skip
         object.__setattr__(self, "x_start", require_finite("PassageSettings.x_start", self.x_start))
-        object.__setattr__(self, "distance", require_in_range("PassageSettings.distance", self.distance, 0.1, 40.0, unit="m"))
+        distance = require_in_range("PassageSettings.distance", self.distance, 0.1, 40.0, unit="m")
+        object.__setattr__(self, "distance", distance)
         lo, hi = X_TCP - 1.0, X_TCP + 2.5
         if not (self.x_start < hi and self.x_start + self.distance > lo):
-            raise ParameterError(
-                f"PassageSettings: the stretch {self.x_start:g}–{self.x_end:g} m misses the impact zone {lo:g}–{hi:g} m")
+            raise ParameterError(f"PassageSettings: the stretch {self.x_start:g}–{self.x_end:g} m misses the impact "
+                                 f"zone {lo:g}–{hi:g} m")  # fmt: skip
         if self.x_start < 37.0:
             raise ParameterError(f"PassageSettings.x_start must be >= 37.0 m (the track model and the force history "
                                  f"before the start must fit), got {self.x_start:g}")  # fmt: skip
@@ -512,7 +515,8 @@ def make_scenario(design: Design, point: OperatingPoint, settings: PassageSettin
     """The :class:`sim_core.interaction.Scenario` of one passage."""
     return Scenario(speed=point.speed, pad_stiffness=design.pad_stiffness, wheel=point.wheel,
                     lateral_offset=point.lateral_offset, fidelity=fidelity or settings.fidelity,
-                    wing_design=design.height_design(), x_start=settings.x_start, distance=settings.distance)  # fmt: skip
+                    wing_design=design.height_design(), x_start=settings.x_start,
+                    distance=settings.distance)  # fmt: skip
 
 
 def _forget_passage_caches(sim: Simulator) -> None:
@@ -547,7 +551,8 @@ def _summarise(r: SimulationResult, point: OperatingPoint, max_approach: float) 
     tp = r.transition_position
     return PassageSummary(
         operating_point=point, impact_load=_finite("impact_load", r.impact_load),
-        static_load=_finite("static_load", r.static_load), impact_ratio=_finite("impact_ratio", r.impact_load / r.static_load),
+        static_load=_finite("static_load", r.static_load),
+        impact_ratio=_finite("impact_ratio", r.impact_load / r.static_load),
         impact_position=_finite("impact_position", r.impact_position),
         transition_position=None if math.isnan(tp) else _finite("transition_position", tp),
         max_contact_pressure=_finite("max_contact_pressure", r.max_contact_pressure),
@@ -623,7 +628,8 @@ def evaluate(design: Design, scenarios: Any = "reference", *, settings: PassageS
     )  # fmt: skip
 
 
-def evaluate_many(designs: Iterable[Design], scenarios: Any = "reference", *, executor=None, **kw) -> list[EvaluationResult]:
+def evaluate_many(designs: Iterable[Design], scenarios: Any = "reference", *, executor=None,
+                  **kw) -> list[EvaluationResult]:  # fmt: skip
     """``evaluate`` for several designs, through ``executor.map`` when given (results in input order)."""
     import functools
 

@@ -84,7 +84,8 @@ class DesignSpace(_JsonMixin):
         if len(zone) != 2 or not zone[1] - zone[0] >= 0.05:
             raise ParameterError(f"wing_zone must be (start, end) with end >= start + 0.05 m, got {self.wing_zone!r}")
         if not (X_TCP - 2.0 <= zone[0] and zone[1] <= X_TCP + 2.0):
-            raise ParameterError(f"wing_zone must lie on the tabulated crossing {X_TCP - 2:g}–{X_TCP + 2:g} m, got {zone}")
+            raise ParameterError(f"wing_zone must lie on the tabulated crossing {X_TCP - 2:g}–{X_TCP + 2:g} m, "
+                                 f"got {zone}")  # fmt: skip
         object.__setattr__(self, "wing_zone", zone)
         try:
             lo, hi = (float(v) for v in self.pad_range)
@@ -149,15 +150,31 @@ class DesignSpace(_JsonMixin):
         return Design(wing_offsets=offsets, wing_zone=self.wing_zone, max_offset=self.max_offset, pad_stiffness=pad)
 
     def to_unit(self, design: Design) -> np.ndarray:
-        """The unit vector of a design of this space (float64, in [-1, 1])."""
+        """The unit vector of a design of this space (float64, in [-1, 1]); a design the space cannot
+        represent (other zone or number of control points, offsets beyond ``max_offset``, a lever the mode
+        does not have, a stiffness outside ``pad_range``) raises ParameterError."""
         parts = []
+        offs = design.wing_offsets
         if self.has_wing:
-            offs = design.wing_offsets or (0.0,) * self.n_control
+            offs = offs or (0.0,) * self.n_control
             if len(offs) != self.n_control:
                 raise ParameterError(f"design has {len(offs)} wing control points, this space {self.n_control}")
+            if design.wing_offsets and not np.allclose(design.wing_zone, self.wing_zone, rtol=0, atol=1e-9):
+                raise ParameterError(f"design wing_zone {design.wing_zone} differs from this space's {self.wing_zone}")
+            if max(abs(v) for v in offs) > self.max_offset * (1 + 1e-12):
+                raise ParameterError(f"design wing offsets exceed this space's max_offset {self.max_offset:g} m")
             parts.extend(v / self.max_offset for v in offs)
+        elif any(offs):
+            raise ParameterError(f"design mode {self.mode!r} has no wing-rail lever, but the design has wing offsets")
+        lo, hi = self.pad_range
         if self.has_pad:
+            if not lo * (1 - 1e-12) <= design.pad_stiffness <= hi * (1 + 1e-12):
+                raise ParameterError(f"design pad_stiffness {design.pad_stiffness:g} N/m lies outside pad_range "
+                                     f"{self.pad_range}")  # fmt: skip
             parts.append(self.pad_unit(design.pad_stiffness))
+        elif design.pad_stiffness != REFERENCE_PAD_STIFFNESS:
+            raise ParameterError(f"design mode {self.mode!r} has no pad lever, but the design's pad_stiffness is not "
+                                 f"the nominal {REFERENCE_PAD_STIFFNESS:g} N/m")  # fmt: skip
         return np.clip(np.asarray(parts, dtype=float), -1.0, 1.0)
 
     def nominal_design(self) -> Design:
@@ -207,14 +224,15 @@ class ScenarioDistribution(_JsonMixin):
             raise ParameterError(f"ScenarioDistribution.wheels must be distinct and non-empty, got {wheels}")
         weights = tuple(float(require_finite("ScenarioDistribution.wheel_weights", v)) for v in self.wheel_weights)
         if len(weights) != len(wheels) or min(weights) < 0 or sum(weights) <= 0:
-            raise ParameterError(f"ScenarioDistribution.wheel_weights must be {len(wheels)} non-negative weights with a "
-                                 f"positive sum, got {self.wheel_weights}")  # fmt: skip
+            raise ParameterError(f"ScenarioDistribution.wheel_weights must be {len(wheels)} non-negative weights "
+                                 f"with a positive sum, got {self.wheel_weights}")  # fmt: skip
         object.__setattr__(self, "wheels", wheels)
         object.__setattr__(self, "wheel_weights", weights)
-        dlo, dhi = (require_in_range(f"ScenarioDistribution.lateral_offset_range[{i}]", v, *LATERAL_OFFSET_RANGE, unit="m")
-                    for i, v in enumerate(self.lateral_offset_range))  # fmt: skip
+        dlo, dhi = (require_in_range(f"ScenarioDistribution.lateral_offset_range[{i}]", v, *LATERAL_OFFSET_RANGE,
+                                     unit="m") for i, v in enumerate(self.lateral_offset_range))  # fmt: skip
         if dhi < dlo:
-            raise ParameterError(f"ScenarioDistribution.lateral_offset_range must be (min, max), got {self.lateral_offset_range}")
+            raise ParameterError(f"ScenarioDistribution.lateral_offset_range must be (min, max), "
+                                 f"got {self.lateral_offset_range}")  # fmt: skip
         object.__setattr__(self, "lateral_offset_range", (dlo, dhi))
         require_finite("ScenarioDistribution.lateral_offset_mean", self.lateral_offset_mean)
         require_in_range("ScenarioDistribution.lateral_offset_std", self.lateral_offset_std, 0.0, 0.01, unit="m")

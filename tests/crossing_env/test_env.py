@@ -40,7 +40,8 @@ def test_ids_are_registered_idempotently_and_make_every_mode():
         assert env.unwrapped.design_space.mode == kwargs.get("design", "wing_rail")
     assert gym.make(ENV_ID, design="both", **TEST_KW).action_space.shape == (7,)
     assert gym.make(ENV_ID, design="pad_stiffness", **TEST_KW).action_space.shape == (1,)
-    assert gym.make("crossing_env:CrossingDesignRobust-v0", **TEST_KW).unwrapped.fixed_scenarios == crossing_env.ROBUST_SET
+    robust = gym.make("crossing_env:CrossingDesignRobust-v0", **TEST_KW).unwrapped
+    assert robust.fixed_scenarios == crossing_env.ROBUST_SET
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -123,7 +124,8 @@ def test_pickle_round_trip_mid_episode_continues_identically():
     ({"scenarios": []}, "scenarios"), ({"scenarios": {"speed_range": (1.0, 2.0)}}, "speed_range"),
     ({"aggregate": "median"}, "aggregate"), ({"fidelity": "ultra"}, "fidelity"), ({"stretch": "long"}, "stretch"),
     ({"stretch": (30.0, 20.0)}, "x_start"), ({"stretch": (46.8, 1.0)}, "wing_zone"),
-    ({"manufacturability_weight": -1.0}, "manufacturability_weight"), ({"pressure_weight": math.nan}, "pressure_weight"),
+    ({"manufacturability_weight": -1.0}, "manufacturability_weight"),
+    ({"pressure_weight": math.nan}, "pressure_weight"),
     ({"render_mode": "ansi"}, "render_mode"), ({"reset_passage": "yes"}, "reset_passage"),
 ])  # fmt: skip
 def test_invalid_constructor_arguments_raise_at_construction_naming_the_argument(kw, name):
@@ -180,7 +182,8 @@ def test_info_holds_every_reward_term_and_the_raw_impact_load():
 
 def test_iterative_redesign_moves_the_design_and_truncates_at_the_horizon():
     env = make(design="wing_rail", horizon=3, redesign_step=0.5)
-    obs, info = env.reset(seed=2, options={"scenario": "reference", "design": Design(wing_offsets=(0.0,) * 5 + (2e-3,))})
+    start = Design(wing_offsets=(0.0,) * 5 + (2e-3,))
+    obs, info = env.reset(seed=2, options={"scenario": "reference", "design": start})
     assert "impact_load_N" in info  # the initial design was simulated at reset (auto for horizon > 1)
     assert obs[5] == pytest.approx(2 / 3, rel=1e-6)
     a = np.array([0, 0, 0, 0, 1.0, 1.0], dtype=np.float32)

@@ -42,6 +42,16 @@ def test_wing_scale_and_round_trip():
     assert np.allclose(s.control_x, d.height_design().control_x)
     w = DesignSpace("wing_rail")
     assert w.nominal_design() == Design(wing_offsets=(0.0,) * 6)
+    for bad, match in [(Design(wing_offsets=(0.0,) * 5), "control points"),
+                       (Design(wing_offsets=(4e-3,) * 6, max_offset=5e-3), "max_offset"),
+                       (Design(wing_offsets=(1e-3,) * 6, wing_zone=(46.5, 47.8)), "wing_zone"),
+                       (Design(wing_offsets=(0.0,) * 6, pad_stiffness=240e6), "no pad lever")]:  # fmt: skip
+        with pytest.raises(ParameterError, match=match):
+            w.to_unit(bad)
+    with pytest.raises(ParameterError, match="no wing-rail lever"):
+        DesignSpace("pad_stiffness").to_unit(Design(wing_offsets=(1e-3,) * 6))
+    with pytest.raises(ParameterError, match="pad_range"):
+        DesignSpace("pad_stiffness", pad_range=(120e6, 240e6)).to_unit(Design(pad_stiffness=60e6))
     assert DesignSpace("pad_stiffness").nominal_design().wing_offsets == ()
 
 
