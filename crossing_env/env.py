@@ -72,9 +72,10 @@ max slope, max curvature, violation), ``evaluation`` (the :class:`~crossing_env.
 step ``action_clipped``, ``design_clipped``.
 
 Simulation (``fidelity=``, ``stretch=``): ``fidelity`` is a sim_core preset, "default" (default), "fast" or
-"paper"; ``stretch`` is "short" (default: 46.0–49.0 m, 3 m around the crossing; the impact load agrees with
-the paper's 20 m stretch to ~2e-5 on the reference case), "paper" (37.2–57.2 m) or ``(x_start,
-distance)`` in m. The wing zone must lie inside the stretch. Each env instance holds one
+"paper", or a :class:`sim_core.fidelity.Fidelity`; ``stretch`` is "paper" (default: 37.2–57.2 m, the paper's
+20 m), "short" (45.0–50.0 m) or ``(x_start, distance)`` in m. A shorter stretch saves little at the presets
+(the cost lies in the crossing itself) and starts the wheel from rest closer to the crossing (impact load
+0.4–0.9 % lower): see :class:`crossing_env.PassageSettings`. The wing zone must lie inside the stretch. Each env instance holds one
 :class:`~crossing_env.evaluate.EnvSimulator` (track models per pad stiffness are cached in memory and on
 disk under ``$CROSSING_SIM_CACHE``); the score of a design does not depend on what the env simulated before.
 
@@ -144,7 +145,7 @@ class CrossingDesignEnv(gym.Env):
     def __init__(self, design: str = "wing_rail", *, n_control: int = 6, max_offset: float = 3e-3,
                  wing_zone: tuple | None = None, pad_range: tuple = (60e6, 480e6), pad_levels: int | None = 25,
                  horizon: int = 1, redesign_step: float = 0.25, scenarios: Any = "random", aggregate: str = "mean",
-                 fidelity: Any = "default", stretch: Any = "short", manufacturability_weight: float = 1.0,
+                 fidelity: Any = "default", stretch: Any = "paper", manufacturability_weight: float = 1.0,
                  pressure_weight: float = 0.0, reset_passage: bool | None = None,
                  render_mode: str | None = None):  # fmt: skip
         kw = {"mode": design, "n_control": n_control, "max_offset": max_offset, "pad_range": pad_range,

@@ -253,16 +253,22 @@ class PassageSettings(_JsonMixin):
     """How one passage is simulated.
 
     fidelity: a :data:`sim_core.fidelity.FIDELITY` preset name (``"fast"``, ``"default"``, ``"paper"``) or a
-    :class:`sim_core.fidelity.Fidelity`; x_start [m], distance [m]: the simulated stretch. The default
-    (:data:`SHORT_STRETCH`, 46.0–49.0 m) starts 0.4 m before the wing-rail design zone and ends 1.8 m after
-    the TCP; its impact load agrees with a 5 m stretch from 45.0 m to ~2e-5 on the reference case. The
-    paper's stretch is :data:`PAPER_STRETCH` (37.2–57.2 m). The impact load is sought over the part of
-    sim_core's impact zone (TCP −1 m … +2.5 m) that lies inside the stretch.
+    :class:`sim_core.fidelity.Fidelity`; x_start [m], distance [m]: the simulated stretch, by default the
+    paper's (:data:`PAPER_STRETCH`, 37.2–57.2 m: from 10 m before the TCP, 0.72 s at 100 km/h).
+
+    Shorter stretches save little at the presets: a passage's cost lies in the tabulated crossing
+    (≈ 45.2–49.2 m), where the gap changes every step; on plain track before and after it sim_core reuses
+    tabulated contact, so 37.2–57.2 m costs the same as 46.0–49.0 m (3.5 s each at "default", 1.4 s at
+    "fast", measured). :data:`SHORT_STRETCH` (45.0–50.0 m) is offered for coarse custom fidelities; the
+    wheel then starts from static equilibrium 2.2 m before the TCP and misses the oscillation it carries
+    from the panel's stiffening (from 41.5 m), which puts the impact load 0.4–0.9 % below the paper
+    stretch's (reference case and robust points, "fast" and "default"). The impact load is sought over the
+    part of sim_core's impact zone (TCP −1 m … +2.5 m) that lies inside the stretch.
     """
 
     fidelity: Any = "default"
-    x_start: float = 46.0
-    distance: float = 3.0
+    x_start: float = 37.2
+    distance: float = 20.0
 
     def __post_init__(self):
         if isinstance(self.fidelity, dict):
@@ -300,9 +306,9 @@ class PassageSettings(_JsonMixin):
         return d
 
 
-SHORT_STRETCH = (46.0, 3.0)
 PAPER_STRETCH = (37.2, 20.0)
-STRETCHES = {"short": SHORT_STRETCH, "paper": PAPER_STRETCH}
+SHORT_STRETCH = (45.0, 5.0)
+STRETCHES = {"paper": PAPER_STRETCH, "short": SHORT_STRETCH}
 
 
 @dataclass(frozen=True)
@@ -572,7 +578,7 @@ def evaluate(design: Design, scenarios: Any = "reference", *, settings: PassageS
 
     design: a :class:`Design`; scenarios: ``"reference"`` (default), ``"robust"`` (:data:`ROBUST_SET`), an
     :class:`OperatingPoint` or a sequence of them; settings: :class:`PassageSettings` (default fidelity
-    ``"default"`` on the short stretch); weights: :class:`RewardWeights`; aggregate: ``"mean"`` or
+    ``"default"`` on the paper's 20 m stretch); weights: :class:`RewardWeights`; aggregate: ``"mean"`` or
     ``"worst"`` over the scenarios; simulator: the :class:`~sim_core.interaction.Simulator` to use
     (default: this process's, :func:`process_simulator`; any Simulator gives the same result); traces: keep
     the per-passage arrays for plotting. Pure: the result depends on the arguments only. Raises

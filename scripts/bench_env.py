@@ -3,8 +3,8 @@
 core; a pad_stiffness step ≤ 5 s uncached, ≤ 1.5 s for a stiffness seen before; AsyncVectorEnv scaling on 2 cores).
 
 Every process uses one thread (numba/BLAS thread counts = 1). The single-env sections are pinned to one CPU;
-the vector section runs on two. Each env uses its default settings (random scenarios, short stretch
-46.0–49.0 m) at ``--fidelity`` (default "default"). Medians over ``--steps`` timed steps after a warm-up step
+the vector section runs on two. Each env uses its default settings (random scenarios, the paper's
+stretch 37.2–57.2 m) at ``--fidelity`` (default "default"). Medians over ``--steps`` timed steps after a warm-up step
 (track model loaded, numba compiled). Pad-stiffness timings: *uncached* = a stiffness never seen in memory or on
 disk (random values, continuous scale), *seen (memory)* = the same stiffness again in the same env, *seen
 (disk)* = the same stiffness in a fresh env whose simulator loads it from ``$CROSSING_SIM_CACHE``.

@@ -1,6 +1,6 @@
 """Shared settings of the crossing_env tests: a coarse test fidelity on a 1.7 m stretch (~0.3 s a passage).
 
-The defaults of the environments stay realistic (fidelity "default", 46.0–49.0 m); tests pass these.
+The defaults of the environments stay realistic (fidelity "default", the paper's 37.2–57.2 m); tests pass these.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Slow checks on realistic settings (``python -m pytest -m slow``): the env's defaults, the short stretch against
-longer ones, the robust set, and the design lever doing what the physics says."""
+"""Slow checks on realistic settings (``python -m pytest -m slow``): the env's defaults, short stretches against
+the paper's, the robust set, and the design lever doing what the physics says."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from crossing_env import REFERENCE, ROBUST_SET, Design, PassageSettings, evaluate
+from crossing_env import REFERENCE, ROBUST_SET, SHORT_STRETCH, Design, PassageSettings, evaluate
 
 from .common import ENV_ID
 
@@ -19,23 +19,24 @@ pytestmark = pytest.mark.slow
 def test_env_checker_at_the_default_settings():
     from gymnasium.utils.env_checker import check_env
 
-    env = gym.make(ENV_ID)  # fidelity "default", short stretch, random scenarios
-    assert env.unwrapped.settings == PassageSettings("default", 46.0, 3.0)
+    env = gym.make(ENV_ID)  # fidelity "default", the paper's stretch, random scenarios
+    assert env.unwrapped.settings == PassageSettings("default", 37.2, 20.0) == PassageSettings()
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
     assert [str(w.message) for w in rec] == []
 
 
-def test_short_stretch_agrees_with_longer_stretches():
-    """The default 3 m stretch against 5 m and the paper's 20 m, reference case and a hollow-worn wheel."""
+def test_short_stretches_agree_with_the_papers_stretch_within_one_percent():
+    """3 m and the 5 m "short" stretch against the paper's 20 m, reference case and a hollow-worn wheel."""
     for point in (REFERENCE, ROBUST_SET[8]):
-        short = evaluate(Design(), point, settings=PassageSettings("fast", 46.0, 3.0)).passages[0]
-        five = evaluate(Design(), point, settings=PassageSettings("fast", 45.0, 5.0)).passages[0]
-        paper = evaluate(Design(), point, settings=PassageSettings("fast", 37.2, 20.0)).passages[0]
-        assert short.impact_load == pytest.approx(five.impact_load, rel=2e-3)
-        assert short.impact_load == pytest.approx(paper.impact_load, rel=5e-3)
-        assert short.impact_position == pytest.approx(paper.impact_position, abs=0.01)
+        three = evaluate(Design(), point, settings=PassageSettings("fast", 46.0, 3.0)).passages[0]
+        five = evaluate(Design(), point, settings=PassageSettings("fast", *SHORT_STRETCH)).passages[0]
+        paper = evaluate(Design(), point, settings=PassageSettings("fast")).passages[0]
+        assert three.impact_load == pytest.approx(five.impact_load, rel=1e-4)
+        assert 0.99 * paper.impact_load < five.impact_load < paper.impact_load
+        assert five.impact_position == pytest.approx(paper.impact_position, abs=0.01)
+        assert five.transition_position == pytest.approx(paper.transition_position, abs=0.005)
 
 
 def test_robust_env_scores_the_nine_point_set():
