@@ -75,9 +75,10 @@ Simulation (``fidelity=``, ``stretch=``): ``fidelity`` is a sim_core preset, "de
 "paper", or a :class:`sim_core.fidelity.Fidelity`; ``stretch`` is "paper" (default: 37.2–57.2 m, the paper's
 20 m), "short" (45.0–50.0 m) or ``(x_start, distance)`` in m. A shorter stretch saves little at the presets
 (the cost lies in the crossing itself) and starts the wheel from rest closer to the crossing (impact load
-0.4–0.9 % lower): see :class:`crossing_env.PassageSettings`. The wing zone must lie inside the stretch. Each env instance holds one
-:class:`~crossing_env.evaluate.EnvSimulator` (track models per pad stiffness are cached in memory and on
-disk under ``$CROSSING_SIM_CACHE``); the score of a design does not depend on what the env simulated before.
+0.4–0.9 % lower): see :class:`crossing_env.PassageSettings`. The wing zone must lie inside the stretch.
+Each env instance holds one :class:`~crossing_env.evaluate.EnvSimulator`: track models per pad stiffness
+are cached in memory and on disk (``cache="default"``: ``$CROSSING_SIM_CACHE`` or ``~/.cache/crossing-sim``;
+or a directory; None disables it). The score of a design does not depend on what the env simulated before.
 
 Rendering: ``render_mode="rgb_array"`` returns an (540, 720, 3) uint8 image of the force trace (total,
 wing, nose), wheel trajectory and wing-rail profile of the last passage (:mod:`crossing_env.render`);
@@ -94,6 +95,7 @@ Version history
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import gymnasium as gym
@@ -146,7 +148,7 @@ class CrossingDesignEnv(gym.Env):
                  wing_zone: tuple | None = None, pad_range: tuple = (60e6, 480e6), pad_levels: int | None = 25,
                  horizon: int = 1, redesign_step: float = 0.25, scenarios: Any = "random", aggregate: str = "mean",
                  fidelity: Any = "default", stretch: Any = "paper", manufacturability_weight: float = 1.0,
-                 pressure_weight: float = 0.0, reset_passage: bool | None = None,
+                 pressure_weight: float = 0.0, reset_passage: bool | None = None, cache: Any = "default",
                  render_mode: str | None = None):  # fmt: skip
         kw = {"mode": design, "n_control": n_control, "max_offset": max_offset, "pad_range": pad_range,
               "pad_levels": pad_levels}  # fmt: skip
@@ -177,6 +179,9 @@ class CrossingDesignEnv(gym.Env):
             raise ParameterError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
                                  f"got {render_mode!r}")  # fmt: skip
         self.render_mode = render_mode
+        if not (cache is None or isinstance(cache, (str, os.PathLike))):
+            raise ParameterError(f"cache must be 'default', a directory or None, got {cache!r}")
+        self.cache = cache
 
         self.observation_layout = ObservationLayout(self.design_space.dim)
         self.action_space = self.design_space.action_space()
@@ -222,7 +227,7 @@ class CrossingDesignEnv(gym.Env):
 
     def simulator(self) -> EnvSimulator:
         if self._sim is None:
-            self._sim = EnvSimulator()
+            self._sim = EnvSimulator(cache=self.cache)
         return self._sim
 
     # -- Gymnasium API -----------------------------------------------------------------------------------

@@ -22,7 +22,9 @@ for _v in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import shutil  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -34,6 +36,7 @@ import gymnasium as gym  # noqa: E402
 
 import crossing_env  # noqa: E402,F401  (registers the ids)
 from crossing_env import CrossingDesignEnv  # noqa: E402
+from sim_core.cache import default_cache_dir  # noqa: E402
 
 ALL_CPUS = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
 
@@ -74,14 +77,38 @@ def bench_wing(a, n, rng, out):
           f"(simulation {med(sim):5.2f} s, env overhead {med(st) - med(sim):5.3f} s)")  # fmt: skip
 
 
+def scratch_cache() -> Path:
+    """A temporary cache directory holding hard links to the current cache's entries (the nominal track models),
+    so that the uncached pad re-analyses of the benchmark do not pile up in the real cache."""
+    src = default_cache_dir()
+    tmp = Path(tempfile.mkdtemp(prefix="bench-env-cache-", dir=src.parent if src is not None else None))
+    if src is not None and src.is_dir():
+        for sub in (p for p in src.iterdir() if p.is_dir()):
+            (tmp / sub.name).mkdir()
+            for f in sub.iterdir():
+                try:
+                    os.link(f, tmp / sub.name / f.name)
+                except OSError:
+                    shutil.copy2(f, tmp / sub.name / f.name)
+    return tmp
+
+
 def bench_pad(a, n, out):
-    env = CrossingDesignEnv("pad_stiffness", fidelity=a.fidelity, pad_levels=None)
+    cache = scratch_cache()
+    try:
+        _bench_pad(a, n, out, str(cache))
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+
+
+def _bench_pad(a, n, out, cache: str):
+    env = CrossingDesignEnv("pad_stiffness", fidelity=a.fidelity, pad_levels=None, cache=cache)
     timed_steps(env, [np.zeros(1, np.float32)], 100)
     fresh = np.random.default_rng(int.from_bytes(os.urandom(8), "little"))  # never-seen stiffnesses
     pads = [np.array([fresh.uniform(-0.95, 0.95)], np.float32) for _ in range(n)]
     unc, unc_sim = timed_steps(env, pads, 0)
     mem, _ = timed_steps(env, pads, 0)
-    env2 = CrossingDesignEnv("pad_stiffness", fidelity=a.fidelity, pad_levels=None)
+    env2 = CrossingDesignEnv("pad_stiffness", fidelity=a.fidelity, pad_levels=None, cache=cache)
     disk, _ = timed_steps(env2, pads, 0)
     stiff = [env.design_space.pad_stiffness(float(p[0])) for p in pads]
     out["pad_stiffness"] = {"uncached_s": unc, "seen_memory_s": mem, "seen_disk_s": disk, "stiffness_N_per_m": stiff}

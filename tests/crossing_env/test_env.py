@@ -126,7 +126,7 @@ def test_pickle_round_trip_mid_episode_continues_identically():
     ({"stretch": (30.0, 20.0)}, "x_start"), ({"stretch": (46.8, 1.0)}, "wing_zone"),
     ({"manufacturability_weight": -1.0}, "manufacturability_weight"),
     ({"pressure_weight": math.nan}, "pressure_weight"),
-    ({"render_mode": "ansi"}, "render_mode"), ({"reset_passage": "yes"}, "reset_passage"),
+    ({"render_mode": "ansi"}, "render_mode"), ({"reset_passage": "yes"}, "reset_passage"), ({"cache": 3}, "cache"),
 ])  # fmt: skip
 def test_invalid_constructor_arguments_raise_at_construction_naming_the_argument(kw, name):
     with pytest.raises(ParameterError, match=name):
