@@ -58,3 +58,17 @@ def test_a_wing_rail_rise_before_the_impact_cuts_the_load_at_default_fidelity():
     assert 2.0 < nominal.impact_ratio < 3.5
     assert raised.impact_ratio < 0.8 * nominal.impact_ratio and raised.feasible
     assert raised.reward > nominal.reward
+
+
+def test_stable_baselines3_ppo_trains_a_few_steps_on_two_envs():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from .common import TEST_KW
+
+    venv = make_vec_env(ENV_ID, n_envs=2, seed=0, env_kwargs=TEST_KW)
+    model = PPO("MlpPolicy", venv, n_steps=4, batch_size=8, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=8)
+    action, _ = model.predict(venv.reset(), deterministic=True)
+    assert action.shape == (2, 6) and np.all(np.abs(action) <= 1.0 + 1e-6)
+    venv.close()
