@@ -67,7 +67,7 @@ the score of the current design.
 SI: offsets [m], zone [m], pad stiffness [N/m]), ``design_unit``; after a passage also
 ``impact_load_N`` (aggregated like the reward), ``impact_loads_N`` (per passage), ``impact_ratio``,
 ``reward_terms`` (every term and the reward), ``diagnostics`` (per passage: impact position, transition
-position, max contact pressure, flight steps, steps, contact-grid max_approach; manufacturability: feasible,
+position, max contact pressure, flight steps, steps, deepest wheel approach (max_approach); manufacturability: feasible,
 max slope, max curvature, violation), ``evaluation`` (the :class:`~crossing_env.EvaluationResult`), and on
 step ``action_clipped``, ``design_clipped``.
 

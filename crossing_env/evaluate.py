@@ -47,17 +47,14 @@ Determinism
 A result depends only on its inputs: never on which process computes it or what that process evaluated
 before. Each process keeps one :class:`sim_core.interaction.Simulator`, created lazily, holding only
 reusable objects whose use does not change results (track models per fidelity and pad stiffness, crossing
-surfaces, contact geometries), with bounded memory. ``sim_core``'s contact tables (tabulated contact for
-gaps met on consecutive steps) *do* make a passage depend on the passages before it on the same
-Simulator (they are built on a gap's second occurrence and then reused from its first, ~1e-5 relative
-difference in the force), so they are cleared before every passage: each passage runs exactly as on a
-fresh Simulator.
+surfaces, contact geometries, contact tables), with bounded memory. None of them changes a result:
+``sim_core`` uses a contact table only where the table is exact by construction in *this* passage (an
+x-invariant stretch of track, or a gap repeated on consecutive steps), never because an earlier passage
+happened to build one, so a passage runs exactly as on a fresh Simulator (tested).
 
-Contact-grid retry. ``sim_core`` raises when the wheel's approach exceeds the contact grid's
-``max_approach`` (0.5 mm in the presets) — this happens for rough designs that make the wheel land hard.
-Such a passage is re-run with ``max_approach`` raised to 1.5 mm and then 4.5 mm (a larger potential
-contact area; same physics); the value used is reported in :attr:`PassageSummary.max_approach`. The retry
-is a deterministic function of the inputs.
+Hard impacts. When a rough design makes the wheel land so hard that its approach exceeds the contact
+grid's reach (``max_approach``, 0.5 mm in the presets), ``sim_core`` re-grids that step with a larger
+potential contact area (same physics); no retry is needed here.
 
 Version history
 ---------------
@@ -88,7 +85,6 @@ PAD_STIFFNESS_RANGE = (60e6, 480e6)  # N/m: the paper's parameter study, 60–48
 LATERAL_OFFSET_RANGE = (-3.5e-3, 5.0e-3)  # m: flange-back / flange contact limits of the model
 SPEED_RANGE = (5.0, 100.0)  # m/s accepted by OperatingPoint (18–360 km/h)
 DEFAULT_MAX_OFFSET = 3e-3  # m
-MAX_APPROACH_RETRIES = (1.5e-3, 4.5e-3)  # m
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -368,8 +364,8 @@ class PassageSummary(_JsonMixin):
     impact_load [N] (peak contact force in the impact zone), static_load [N], impact_ratio [-] =
     impact_load / static_load, impact_position [m], transition_position [m] (first x where the nose
     carries half the load; None when that does not happen within the stretch), max_contact_pressure [Pa],
-    flight_steps (time steps without contact), n_steps, max_approach [m] (of the contact grid, see the
-    retry in the module docstring), wall_time [s] (informative; excluded from equality).
+    flight_steps (time steps without contact), n_steps, max_approach [m] (the deepest rigid approach of
+    the wheel in the passage; beyond the preset's contact-grid reach sim_core re-grids by itself), wall_time [s] (informative; excluded from equality).
     """
 
     operating_point: OperatingPoint
@@ -525,25 +521,11 @@ def make_scenario(design: Design, point: OperatingPoint, settings: PassageSettin
                     distance=settings.distance)  # fmt: skip
 
 
-def _forget_passage_caches(sim: Simulator) -> None:
-    """Forget the contact tables and region gaps, whose reuse would make a passage depend on history."""
-    sim.contact_tables.clear()
-    sim.region_gaps.clear()
-
-
 def _simulate(sim: Simulator, design: Design, point: OperatingPoint, settings: PassageSettings):
-    base = settings.fidelity_settings
-    candidates = [base] + [dataclasses.replace(base, name=f"{base.name}+approach{m * 1e3:g}mm", max_approach=m)
-                           for m in MAX_APPROACH_RETRIES if m > base.max_approach]  # fmt: skip
-    for i, fid in enumerate(candidates):
-        _forget_passage_caches(sim)
-        try:
-            return sim.simulate(make_scenario(design, point, settings, fid)), fid.max_approach
-        except ParameterError as exc:
-            # Workaround: sim_core raises a plain ParameterError when the approach leaves the contact grid.
-            if "max_approach" not in str(exc) or i == len(candidates) - 1:
-                raise
-    raise AssertionError("unreachable")
+    """One passage. The simulator's caches (track models, geometries, contact tables of x-invariant regions)
+    never change a result — sim_core uses a table only where it is exact by construction — and a hard impact
+    that reaches beyond the contact grid is re-gridded inside sim_core, so one call suffices."""
+    return sim.simulate(make_scenario(design, point, settings))
 
 
 def _finite(name: str, value: float) -> float:
@@ -553,7 +535,7 @@ def _finite(name: str, value: float) -> float:
     return v
 
 
-def _summarise(r: SimulationResult, point: OperatingPoint, max_approach: float) -> PassageSummary:
+def _summarise(r: SimulationResult, point: OperatingPoint) -> PassageSummary:
     tp = r.transition_position
     return PassageSummary(
         operating_point=point, impact_load=_finite("impact_load", r.impact_load),
@@ -562,7 +544,8 @@ def _summarise(r: SimulationResult, point: OperatingPoint, max_approach: float) 
         impact_position=_finite("impact_position", r.impact_position),
         transition_position=None if math.isnan(tp) else _finite("transition_position", tp),
         max_contact_pressure=_finite("max_contact_pressure", r.max_contact_pressure),
-        flight_steps=int(r.flight_steps), n_steps=int(r.x.size), max_approach=float(max_approach),
+        flight_steps=int(r.flight_steps), n_steps=int(r.x.size),
+        max_approach=_finite("max_approach", np.max(r.approach)),
         wall_time=float(r.wall_time),
     )  # fmt: skip
 
@@ -610,8 +593,8 @@ def evaluate(design: Design, scenarios: Any = "reference", *, settings: PassageS
 
     summaries, kept = [], []
     for point in points:
-        r, max_approach = _simulate(sim, design, point, settings)
-        summaries.append(_summarise(r, point, max_approach))
+        r = _simulate(sim, design, point, settings)
+        summaries.append(_summarise(r, point))
         if traces:
             kept.append(PassageTrace.from_result(r))
     ratios = [s.impact_ratio for s in summaries]

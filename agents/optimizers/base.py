@@ -118,7 +118,7 @@ class History:
             w.writerow(["index", "batch", *names, "value", "best_so_far", "wall_time_s", *info_keys])
             best = self.best_so_far()
             for e, b in zip(self.evaluations, best):
-                w.writerow([e.index, e.batch, *[f"{v:.12g}" for v in e.x], f"{e.value:.12g}", f"{b:.12g}",
+                w.writerow([e.index, e.batch, *[repr(float(v)) for v in e.x], repr(float(e.value)), repr(float(b)),
                             f"{e.wall_time:.6g}", *[_fmt(e.info.get(k)) for k in info_keys]])  # fmt: skip
         return path
 

@@ -148,8 +148,9 @@ def test_evaluate_is_picklable_and_gives_the_same_result_in_other_processes():
     assert [r.objective for r in remote] == [r.objective for r in local]
 
 
-def test_contact_grid_retry_for_a_hard_landing():
-    """sim_core raises when the approach leaves its 0.5 mm contact grid; evaluate re-runs with a larger grid."""
+def test_hard_landing_beyond_the_contact_grid():
+    """A design that drops the wheel hard: its approach leaves the preset's 0.5 mm contact grid, sim_core
+    re-grids those steps, and the passage is scored like any other."""
     hard = Design(wing_offsets=(-5e-3,) * 6, max_offset=5e-3)
     r = evaluate(hard, settings=PassageSettings("fast", 46.3, 1.7))
     assert r.passages[0].max_approach > 0.5e-3

@@ -1,0 +1,225 @@
+"""Evaluation harness: a design (or a policy's design) against the nominal crossing over a scenario set.
+
+Produces a table — impact load per scenario for both designs, their mean and worst case, and the change in
+per cent — and plots: the optimisation history, the best wing-rail height profile against the nominal one, and
+the force traces of both for the reference scenario.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from crossing_env import Design, DesignSpace, PassageSettings, evaluate
+from crossing_env.evaluate import resolve_scenarios
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    scenario: str
+    impact_nominal_N: float
+    impact_design_N: float
+
+    @property
+    def change_percent(self) -> float:
+        return 100.0 * (self.impact_design_N / self.impact_nominal_N - 1.0)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Per-scenario impact loads of a design and of the nominal crossing, with mean and worst case."""
+
+    rows: tuple[ComparisonRow, ...]
+    design: Design
+    nominal: Design
+    objective_design: float
+    objective_nominal: float
+
+    def _agg(self, attr: str, how) -> float:
+        return float(how([getattr(r, attr) for r in self.rows]))
+
+    @property
+    def mean_nominal(self) -> float:
+        return self._agg("impact_nominal_N", np.mean)
+
+    @property
+    def mean_design(self) -> float:
+        return self._agg("impact_design_N", np.mean)
+
+    @property
+    def worst_nominal(self) -> float:
+        return self._agg("impact_nominal_N", np.max)
+
+    @property
+    def worst_design(self) -> float:
+        return self._agg("impact_design_N", np.max)
+
+    def summary(self) -> dict:
+        return {"mean_impact_nominal_kN": self.mean_nominal / 1e3, "mean_impact_design_kN": self.mean_design / 1e3,
+                "mean_change_percent": 100 * (self.mean_design / self.mean_nominal - 1),
+                "worst_impact_nominal_kN": self.worst_nominal / 1e3, "worst_impact_design_kN": self.worst_design / 1e3,
+                "worst_change_percent": 100 * (self.worst_design / self.worst_nominal - 1),
+                "objective_nominal": self.objective_nominal, "objective_design": self.objective_design}  # fmt: skip
+
+    def to_csv(self, path: str | Path) -> Path:
+        lines = ["scenario,impact_nominal_kN,impact_design_kN,change_percent"]
+        lines += [f"{r.scenario},{r.impact_nominal_N / 1e3:.3f},{r.impact_design_N / 1e3:.3f},{r.change_percent:.3f}"
+                  for r in self.rows]  # fmt: skip
+        s = self.summary()
+        lines.append(f"mean,{s['mean_impact_nominal_kN']:.3f},{s['mean_impact_design_kN']:.3f},{s['mean_change_percent']:.3f}")
+        lines.append(f"worst,{s['worst_impact_nominal_kN']:.3f},{s['worst_impact_design_kN']:.3f},"
+                     f"{s['worst_change_percent']:.3f}")  # fmt: skip
+        Path(path).write_text("\n".join(lines) + "\n")
+        return Path(path)
+
+    def to_markdown(self) -> str:
+        out = ["| scenario | nominal [kN] | design [kN] | change |", "|---|---|---|---|"]
+        out += [f"| {r.scenario} | {r.impact_nominal_N / 1e3:.1f} | {r.impact_design_N / 1e3:.1f} | {r.change_percent:+.1f} % |"
+                for r in self.rows]  # fmt: skip
+        s = self.summary()
+        out.append(f"| **mean** | {s['mean_impact_nominal_kN']:.1f} | {s['mean_impact_design_kN']:.1f} | "
+                   f"{s['mean_change_percent']:+.1f} % |")  # fmt: skip
+        out.append(f"| **worst** | {s['worst_impact_nominal_kN']:.1f} | {s['worst_impact_design_kN']:.1f} | "
+                   f"{s['worst_change_percent']:+.1f} % |")  # fmt: skip
+        return "\n".join(out)
+
+
+def _label(point) -> str:
+    return f"{point.wheel} {point.speed * 3.6:.0f} km/h dy {point.lateral_offset * 1e3:+.1f} mm"
+
+
+def compare(design: Design, scenarios: Any = "robust", *, settings: PassageSettings | None = None,
+            nominal: Design | None = None) -> Comparison:  # fmt: skip
+    """Evaluate ``design`` and ``nominal`` (default: no wing-rail correction, the design's pad stiffness
+    replaced by the nominal 120 kN/mm) on every scenario of the set."""
+    settings = settings or PassageSettings()
+    nominal = nominal or Design()
+    points = resolve_scenarios(scenarios)
+    rd = evaluate(design, points, settings=settings)
+    rn = evaluate(nominal, points, settings=settings)
+    rows = tuple(ComparisonRow(_label(p), n.impact_load, d.impact_load)
+                 for p, n, d in zip(points, rn.passages, rd.passages))  # fmt: skip
+    return Comparison(rows, design, nominal, rd.objective, rn.objective)
+
+
+# ---- plots ---------------------------------------------------------------------------------------------
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_history(values: Sequence[float], path: str | Path, title: str = "Optimisation history",
+                 nominal: float | None = None) -> Path:  # fmt: skip
+    plt = _plt()
+    v = np.asarray(values, float)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(np.arange(1, v.size + 1), v, ".", color="0.6", ms=4, label="evaluations")
+    ax.plot(np.arange(1, v.size + 1), np.minimum.accumulate(v), color="C0", label="best so far")
+    if nominal is not None:
+        ax.axhline(nominal, color="C3", ls=":", label="nominal design")
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel("objective (impact / static + penalties)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_profiles(designs: dict[str, Design], path: str | Path) -> Path:
+    """Wing-rail height corrections [mm] of the designs along the crossing."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for label, d in designs.items():
+        hd = d.height_design()
+        z0, z1 = d.wing_zone
+        x = np.linspace(z0 - 0.2, z1 + 0.2, 400)
+        dz = hd.value(x) if hd is not None else np.zeros_like(x)
+        ax.plot(x, dz * 1e3, label=f"{label} (k_p {d.pad_stiffness / 1e6:.0f} kN/mm)")
+    ax.axvline(47.2, color="0.5", ls="--", lw=0.8)
+    ax.set_xlabel("x from front of turnout [m]")
+    ax.set_ylabel("wing-rail height correction [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_force_traces(designs: dict[str, Design], path: str | Path, *, settings: PassageSettings | None = None,
+                      scenario: Any = "reference") -> Path:  # fmt: skip
+    """Contact force of each design for one scenario (default: the paper's reference case)."""
+    plt = _plt()
+    settings = settings or PassageSettings()
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for label, d in designs.items():
+        r = evaluate(d, scenario, settings=settings, traces=True)
+        tr = r.traces[0]
+        ax.plot(tr.x, tr.contact_force / 1e3, label=f"{label}: {r.passages[0].impact_load / 1e3:.0f} kN")
+    ax.set_xlim(46.0, 48.5)
+    ax.axvline(47.2, color="0.5", ls="--", lw=0.8)
+    ax.set_xlabel("x from front of turnout [m]")
+    ax.set_ylabel("contact force [kN]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def _read_json(path: str | Path):
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read a JSON design file ({exc})") from None
+
+
+def load_actions(path: str | Path, dim: int) -> list[np.ndarray] | None:
+    """The raw actions of a ``{"actions": [[...], ...]}`` file (each of length ``dim``, finite), or ``None``
+    when the file holds designs instead."""
+    data = _read_json(path)
+    if not (isinstance(data, dict) and "actions" in data):
+        return None
+    try:
+        acts = [np.asarray(a, dtype=float) for a in data["actions"]]
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}: 'actions' must be a list of lists of numbers") from None
+    if not acts:
+        raise ValueError(f"{path}: 'actions' is empty")
+    for i, a in enumerate(acts):
+        if a.shape != (dim,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"{path}: actions[{i}] must be {dim} finite numbers, got {a.tolist()}")
+    return acts
+
+
+def load_design(path: str | Path, space: DesignSpace | None = None) -> list[Design]:
+    """Designs from a JSON file: a :class:`crossing_env.Design` (``Design.to_json``), a list of them, or an
+    ``agents.optimize`` ``best.json`` (its ``best_design``). With ``space``, each design is checked to fit it
+    (round trip through the unit box)."""
+    data = _read_json(path)
+    if isinstance(data, dict) and "best_design" in data:
+        designs = [Design.from_dict(data["best_design"])]
+    elif isinstance(data, list) and data:
+        designs = [Design.from_dict(d) for d in data]
+    elif isinstance(data, dict) and data:
+        designs = [Design.from_dict(data)]
+    else:
+        raise ValueError(f"{path}: not a design, a list of designs, a best.json or an actions file")
+    if space is not None:
+        for d in designs:
+            space.to_unit(d)  # raises, naming the field, when the design does not fit the space
+    return designs

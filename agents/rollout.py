@@ -1,0 +1,202 @@
+"""Scripted rollouts of the crossing-design env: a fixed baseline, random designs, designs from a file, or a
+trained model.
+
+    python -m agents.rollout --policy {nominal,random,FILE.json,MODEL.zip} --episodes N --out DIR
+                             [--design wing_rail] [--seed 0] [--scenarios random|reference|robust]
+                             [--fidelity default] [--stretch paper|short] [--horizon 1] [--redesign-step 0.25]
+
+``FILE.json``: a :class:`crossing_env.Design` (``Design.to_json``), a list of designs (used in turn, one per
+step), an ``agents.optimize`` ``best.json``, or ``{"actions": [[...], ...]}`` — raw actions fed to
+``env.step`` as they are, in turn. Designs are targets: with ``--horizon 1`` (one-shot) the action *is* the
+design; with ``--horizon > 1`` (iterative redesign) each step moves the current design towards the next target
+by at most ``--redesign-step`` (the env's limit per step, in unit coordinates; 2 reaches any target in one step).
+``MODEL.zip``: a stable-baselines3 PPO/SAC model from ``agents.train``; the observation normalisation saved
+beside it (``vecnormalize.pkl``) is applied, the policy acts deterministically. Episode ``e`` is reset with
+seed ``seed + e``. Writes ``DIR/rollout.csv`` (one row per step: episode, step, action, reward and every reward
+term, impact load [N], manufacturability violation, termination flags, whether the action was clipped, the
+scenario, the design in SI units and in the unit box; floats at full precision) and ``DIR/config.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim_core._validate import ParameterError, require_choice, require_in_range, require_int
+from sim_core.fidelity import FIDELITY
+
+from .optimize import DESIGNS
+
+
+@dataclass(frozen=True)
+class RolloutConfig:
+    policy: str = "nominal"
+    episodes: int = 1
+    out: str = "results/rollout"
+    design: str = "wing_rail"
+    seed: int = 0
+    scenarios: str = "random"
+    fidelity: str = "default"
+    stretch: str = "paper"
+    horizon: int = 1
+    redesign_step: float = 0.25
+    n_control: int = 6
+
+    def __post_init__(self):
+        require_int("episodes", self.episodes, minimum=1)
+        require_choice("design", self.design, DESIGNS)
+        require_int("seed", self.seed, minimum=0)
+        require_choice("scenarios", self.scenarios, ("random", "reference", "robust"))
+        require_choice("fidelity", self.fidelity, tuple(sorted(FIDELITY)))
+        require_choice("stretch", self.stretch, ("paper", "short"))
+        require_int("horizon", self.horizon, minimum=1)
+        require_in_range("redesign_step", self.redesign_step, 1e-3, 2.0)
+        require_int("n_control", self.n_control, minimum=1)
+        if self.policy not in ("nominal", "random"):
+            p = Path(self.policy)
+            if p.suffix not in (".json", ".zip"):
+                raise ParameterError(f"policy must be 'nominal', 'random', a .json design file or a .zip model, "
+                                     f"got {self.policy!r}")  # fmt: skip
+            if not p.exists():
+                raise ParameterError(f"policy file not found: {self.policy}")
+
+
+class _Policy:
+    """Maps (observation, last info) to an action. Designs are *targets*: in one-shot mode the action is the
+    design's unit vector; in iterative redesign it is the change towards the target, at most ``redesign_step``
+    per step (the env's own limit). ``{"actions": ...}`` files are fed to ``env.step`` as they are."""
+
+    def __init__(self, cfg: RolloutConfig, env):
+        self.cfg, self.env = cfg, env
+        space = env.unwrapped.design_space
+        self.kind = cfg.policy if cfg.policy in ("nominal", "random") else Path(cfg.policy).suffix
+        self._i = 0
+        self._actions = None
+        self._targets = None
+        if self.kind == "nominal":
+            self._targets = [space.to_unit(space.nominal_design())]
+        elif self.kind == ".json":
+            from .evaluation import load_design, load_actions
+
+            self._actions = load_actions(cfg.policy, space.dim)
+            if self._actions is None:
+                self._targets = [space.to_unit(d) for d in load_design(cfg.policy, space)]
+        elif self.kind == ".zip":
+            self._model, self._norm = _load_model(Path(cfg.policy), env)
+
+    def __call__(self, obs, info: dict) -> np.ndarray:
+        if self.kind == "random":
+            return self.env.action_space.sample()
+        if self.kind == ".zip":
+            o = obs if self._norm is None else self._norm.normalize_obs(obs)
+            act, _ = self._model.predict(o, deterministic=True)
+            return np.asarray(act, dtype=np.float32)
+        i, self._i = self._i, self._i + 1
+        if self._actions is not None:
+            return self._actions[i % len(self._actions)].astype(np.float32)
+        target = self._targets[i % len(self._targets)]
+        if self.cfg.horizon == 1:
+            return np.asarray(target, dtype=np.float32)
+        current = np.asarray(info["design_unit"], float)
+        return np.clip((target - current) / self.env.unwrapped.redesign_step, -1.0, 1.0).astype(np.float32)
+
+
+def _load_model(path: Path, env):
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    model = None
+    for cls in (PPO, SAC):
+        try:
+            model = cls.load(path, device="cpu")
+            break
+        except Exception:  # noqa: BLE001 - try the other algorithm
+            continue
+    if model is None:
+        raise ParameterError(f"{path}: not a stable-baselines3 PPO or SAC model")
+    stats = path.with_name("vecnormalize.pkl")
+    norm = None
+    if stats.exists():
+        norm = VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))
+        norm.training = False
+    return model, norm
+
+
+def run(cfg: RolloutConfig) -> Path:
+    import gymnasium as gym
+
+    import crossing_env  # noqa: F401
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2))
+    env = gym.make("crossing_env:CrossingDesign-v0", design=cfg.design, n_control=cfg.n_control,
+                   scenarios=cfg.scenarios, fidelity=cfg.fidelity, stretch=cfg.stretch, horizon=cfg.horizon,
+                   redesign_step=cfg.redesign_step)  # fmt: skip
+    env.action_space.seed(cfg.seed)
+    policy = _Policy(cfg, env)
+    dim = env.action_space.shape[0]
+    path = out / "rollout.csv"
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["episode", "step", *[f"action_{i}" for i in range(dim)], "reward", "impact_load_N", "impact_ratio",
+                    "manufacturability_penalty", "pressure_penalty", "violation", "terminated", "truncated",
+                    "action_clipped", "scenario", "design", "design_unit"])  # fmt: skip
+        for ep in range(cfg.episodes):
+            obs, info = env.reset(seed=cfg.seed + ep)
+            done, t = False, 0
+            while not done:
+                a = policy(obs, info)
+                obs, r, term, trunc, info = env.step(a)
+                terms = info["reward_terms"]
+                w.writerow([ep, t, *[repr(float(v)) for v in np.asarray(a, float)], repr(float(r)),
+                            repr(float(info["impact_load_N"])), repr(float(terms["impact_ratio"])),
+                            repr(float(terms["manufacturability_penalty"])), repr(float(terms["pressure_penalty"])),
+                            repr(float(info["diagnostics"]["violation"])), int(term), int(trunc),
+                            int(info["action_clipped"]), json.dumps(info.get("scenario")),
+                            json.dumps(info.get("design")), json.dumps(list(info["design_unit"]))])  # fmt: skip
+                done = term or trunc
+                t += 1
+    env.close()
+    return path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m agents.rollout", description=__doc__.split("\n")[0])
+    ap.add_argument("--policy", required=True, help="nominal | random | FILE.json | MODEL.zip")
+    ap.add_argument("--episodes", type=int, required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--design", default="wing_rail", choices=DESIGNS)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenarios", default="random", choices=("random", "reference", "robust"))
+    ap.add_argument("--fidelity", default="default", choices=sorted(FIDELITY))
+    ap.add_argument("--stretch", default="paper", choices=("paper", "short"))
+    ap.add_argument("--horizon", type=int, default=1, help="1: one-shot design; >1: iterative redesign")
+    ap.add_argument("--redesign-step", type=float, default=0.25, help="largest design change per step (horizon > 1)")
+    ap.add_argument("--n-control", type=int, default=6)
+    return ap
+
+
+def main(argv=None) -> int:
+    a = build_parser().parse_args(argv)
+    try:
+        cfg = RolloutConfig(policy=a.policy, episodes=a.episodes, out=a.out, design=a.design, seed=a.seed,
+                            scenarios=a.scenarios, fidelity=a.fidelity, stretch=a.stretch, horizon=a.horizon,
+                            redesign_step=a.redesign_step, n_control=a.n_control)  # fmt: skip
+        path = run(cfg)
+    except (ParameterError, ValueError) as exc:
+        print(f"agents.rollout: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"rollout written to {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""Reinforcement learning of crossing designs with stable-baselines3.
+
+    python -m agents.train --algo {ppo,sac} --design {wing_rail,pad_stiffness,both} --total-timesteps N
+                           --seed S --out DIR [--n-envs 2] [--scenarios random|reference|robust]
+                           [--fidelity default] [--stretch paper|short] [--eval-freq 0] [--checkpoint-freq 0]
+
+Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation statistics, needed to run the
+policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
+``DIR/checkpoints/`` and ``DIR/eval/`` when the callbacks are on, and ``DIR/config.json``. The one-shot env
+(``horizon=1``) makes every timestep one design evaluation, so ``--total-timesteps`` is the simulation budget.
+Same seed → same training (single process; with subprocess envs the schedule can differ in wall time only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from sim_core._validate import ParameterError, require_choice, require_int
+from sim_core.fidelity import FIDELITY
+
+from .optimize import DESIGNS
+from .rl.factory import ALGOS, make_vec_env
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    algo: str = "ppo"
+    design: str = "wing_rail"
+    total_timesteps: int = 256
+    seed: int = 0
+    out: str = "results/train"
+    n_envs: int = 2
+    vec: str = "subproc"
+    scenarios: str = "random"
+    fidelity: str = "default"
+    stretch: str = "paper"
+    n_control: int = 6
+    eval_freq: int = 0
+    eval_episodes: int = 3
+    checkpoint_freq: int = 0
+    progress_bar: bool = True
+
+    def __post_init__(self):
+        require_choice("algo", self.algo, ALGOS)
+        require_choice("design", self.design, DESIGNS)
+        require_int("total_timesteps", self.total_timesteps, minimum=1)
+        require_int("seed", self.seed, minimum=0)
+        require_int("n_envs", self.n_envs, minimum=1)
+        require_choice("vec", self.vec, ("dummy", "subproc"))
+        require_choice("scenarios", self.scenarios, ("random", "reference", "robust"))
+        require_choice("fidelity", self.fidelity, tuple(sorted(FIDELITY)))
+        require_choice("stretch", self.stretch, ("paper", "short"))
+        require_int("n_control", self.n_control, minimum=1)
+        require_int("eval_freq", self.eval_freq, minimum=0)
+        require_int("checkpoint_freq", self.checkpoint_freq, minimum=0)
+
+
+def env_kwargs(cfg: TrainConfig) -> dict:
+    return {"design": cfg.design, "n_control": cfg.n_control, "scenarios": cfg.scenarios, "fidelity": cfg.fidelity,
+            "stretch": cfg.stretch}  # fmt: skip
+
+
+def _hyperparameters(cfg: TrainConfig, n_envs: int) -> dict:
+    """Small, sample-efficient settings: every timestep is a full passage simulation."""
+    if cfg.algo == "ppo":
+        n_steps = max(8, min(64, cfg.total_timesteps // max(1, n_envs)))
+        batch = max(8, min(64, n_steps * n_envs))
+        while (n_steps * n_envs) % batch:
+            batch //= 2
+        return {"n_steps": n_steps, "batch_size": max(2, batch), "n_epochs": 10, "gamma": 0.0, "gae_lambda": 1.0,
+                "learning_rate": 3e-4, "ent_coef": 0.0}  # fmt: skip
+    return {"learning_starts": min(32, cfg.total_timesteps // 2), "batch_size": 32, "gamma": 0.0, "train_freq": 1,
+            "gradient_steps": 1, "learning_rate": 3e-4, "buffer_size": 100_000}  # fmt: skip
+
+
+def run(cfg: TrainConfig) -> dict:
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    out = Path(cfg.out)
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2))
+    set_random_seed(cfg.seed)
+    venv = make_vec_env(cfg.n_envs, seed=cfg.seed, vec=cfg.vec, monitor_dir=out / "logs", **env_kwargs(cfg))
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
+    cls = PPO if cfg.algo == "ppo" else SAC
+    model = cls("MlpPolicy", venv, seed=cfg.seed, verbose=0, device="cpu", **_hyperparameters(cfg, cfg.n_envs))
+    model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
+    callbacks = []
+    if cfg.checkpoint_freq:
+        callbacks.append(CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(out / "checkpoints"),
+                                            name_prefix=cfg.algo, save_vecnormalize=True))  # fmt: skip
+    if cfg.eval_freq:
+        eval_env = VecNormalize(make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy", **{**env_kwargs(cfg),
+                                                                                        "scenarios": "reference"}),
+                                norm_obs=True, norm_reward=False, training=False)  # fmt: skip
+        eval_env.obs_rms = venv.obs_rms
+        callbacks.append(EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes,
+                                      eval_freq=max(1, cfg.eval_freq // cfg.n_envs), log_path=str(out / "eval"),
+                                      best_model_save_path=str(out / "eval"), deterministic=True))  # fmt: skip
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks) if callbacks else None,
+                progress_bar=cfg.progress_bar)  # fmt: skip
+    wall = time.perf_counter() - t0
+    model.save(out / "model.zip")
+    venv.save(str(out / "vecnormalize.pkl"))
+    venv.close()
+    from crossing_env.evaluate import resolve_scenarios
+
+    per_step = len(resolve_scenarios("robust")) if cfg.scenarios == "robust" else 1
+    summary = {"algo": cfg.algo, "requested_timesteps": cfg.total_timesteps, "total_timesteps": int(model.num_timesteps),
+               "simulated_passages": int(model.num_timesteps) * per_step, "wall_time_s": wall,
+               "hyperparameters": _hyperparameters(cfg, cfg.n_envs)}  # fmt: skip
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n")[0])
+    ap.add_argument("--algo", required=True, choices=ALGOS)
+    ap.add_argument("--design", default="wing_rail", choices=DESIGNS)
+    ap.add_argument("--total-timesteps", type=int, required=True)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--n-envs", type=int, default=2)
+    ap.add_argument("--vec", default="subproc", choices=("dummy", "subproc"))
+    ap.add_argument("--scenarios", default="random", choices=("random", "reference", "robust"))
+    ap.add_argument("--fidelity", default="default", choices=sorted(FIDELITY))
+    ap.add_argument("--stretch", default="paper", choices=("paper", "short"))
+    ap.add_argument("--n-control", type=int, default=6)
+    ap.add_argument("--eval-freq", type=int, default=0, help="evaluate every N timesteps (0: off)")
+    ap.add_argument("--eval-episodes", type=int, default=3)
+    ap.add_argument("--checkpoint-freq", type=int, default=0, help="checkpoint every N timesteps (0: off)")
+    ap.add_argument("--no-progress", action="store_true")
+    return ap
+
+
+def main(argv=None) -> int:
+    a = build_parser().parse_args(argv)
+    try:
+        cfg = TrainConfig(algo=a.algo, design=a.design, total_timesteps=a.total_timesteps, seed=a.seed, out=a.out,
+                          n_envs=a.n_envs, vec=a.vec, scenarios=a.scenarios, fidelity=a.fidelity, stretch=a.stretch,
+                          n_control=a.n_control, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes,
+                          checkpoint_freq=a.checkpoint_freq, progress_bar=not a.no_progress)  # fmt: skip
+        s = run(cfg)
+    except ParameterError as exc:
+        print(f"agents.train: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{cfg.algo}: {s['total_timesteps']} timesteps in {s['wall_time_s']:.0f} s; model in {cfg.out}/model.zip")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
