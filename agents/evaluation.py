@@ -94,16 +94,22 @@ def _label(point) -> str:
 
 def compare(design: Design, scenarios: Any = "robust", *, settings: PassageSettings | None = None,
             nominal: Design | None = None) -> Comparison:  # fmt: skip
-    """Evaluate ``design`` and ``nominal`` (default: no wing-rail correction, the design's pad stiffness
-    replaced by the nominal 120 kN/mm) on every scenario of the set."""
+    """Evaluate ``design`` and ``nominal`` (default: the nominal crossing — no wing-rail correction,
+    120 kN/mm pads) on every scenario of the set."""
     settings = settings or PassageSettings()
     nominal = nominal or Design()
     points = resolve_scenarios(scenarios)
-    rd = evaluate(design, points, settings=settings)
-    rn = evaluate(nominal, points, settings=settings)
-    rows = tuple(ComparisonRow(_label(p), n.impact_load, d.impact_load)
-                 for p, n, d in zip(points, rn.passages, rd.passages))  # fmt: skip
-    return Comparison(rows, design, nominal, rd.objective, rn.objective)
+    return comparison(evaluate(design, points, settings=settings), evaluate(nominal, points, settings=settings))
+
+
+def comparison(design_result, nominal_result) -> Comparison:
+    """The :class:`Comparison` of two :class:`crossing_env.EvaluationResult` over the same operating points."""
+    pd_, pn = design_result.passages, nominal_result.passages
+    if [p.operating_point for p in pd_] != [p.operating_point for p in pn]:
+        raise ValueError("comparison: the two results were evaluated on different scenarios")
+    rows = tuple(ComparisonRow(_label(n.operating_point), n.impact_load, d.impact_load) for n, d in zip(pn, pd_))
+    return Comparison(rows, design_result.design, nominal_result.design, design_result.objective,
+                      nominal_result.objective)  # fmt: skip
 
 
 # ---- plots ---------------------------------------------------------------------------------------------

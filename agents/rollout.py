@@ -89,15 +89,17 @@ class _Policy:
             if self._actions is None:
                 self._targets = [space.to_unit(d) for d in load_design(cfg.policy, space)]
         elif self.kind == ".zip":
-            self._model, self._norm = _load_model(Path(cfg.policy), env)
+            from .rl.policy import load_policy
+
+            self._model, self._norm = load_policy(cfg.policy, env)
 
     def __call__(self, obs, info: dict) -> np.ndarray:
         if self.kind == "random":
             return self.env.action_space.sample()
         if self.kind == ".zip":
-            o = obs if self._norm is None else self._norm.normalize_obs(obs)
-            act, _ = self._model.predict(o, deterministic=True)
-            return np.asarray(act, dtype=np.float32)
+            from .rl.policy import act
+
+            return act(self._model, self._norm, obs)
         i, self._i = self._i, self._i + 1
         if self._actions is not None:
             return self._actions[i % len(self._actions)].astype(np.float32)
@@ -106,27 +108,6 @@ class _Policy:
             return np.asarray(target, dtype=np.float32)
         current = np.asarray(info["design_unit"], float)
         return np.clip((target - current) / self.env.unwrapped.redesign_step, -1.0, 1.0).astype(np.float32)
-
-
-def _load_model(path: Path, env):
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    model = None
-    for cls in (PPO, SAC):
-        try:
-            model = cls.load(path, device="cpu")
-            break
-        except Exception:  # noqa: BLE001 - try the other algorithm
-            continue
-    if model is None:
-        raise ParameterError(f"{path}: not a stable-baselines3 PPO or SAC model")
-    stats = path.with_name("vecnormalize.pkl")
-    norm = None
-    if stats.exists():
-        norm = VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))
-        norm.training = False
-    return model, norm
 
 
 def run(cfg: RolloutConfig) -> Path:

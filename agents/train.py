@@ -6,7 +6,8 @@
 
 Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation statistics, needed to run the
 policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
-``DIR/checkpoints/`` and ``DIR/eval/`` when the callbacks are on, and ``DIR/config.json``. The one-shot env
+``DIR/best_design.json`` (the best design any env met during training, with its reward), ``DIR/summary.json``,
+``DIR/checkpoints/`` and ``DIR/eval/`` when those callbacks are on, and ``DIR/config.json``. The one-shot env
 (``horizon=1``) makes every timestep one design evaluation, so ``--total-timesteps`` is the simulation budget.
 Same seed → same training (single process; with subprocess envs the schedule can differ in wall time only).
 """
@@ -69,9 +70,13 @@ def env_kwargs(cfg: TrainConfig) -> dict:
 def _hyperparameters(cfg: TrainConfig, n_envs: int) -> dict:
     """Small, sample-efficient settings: every timestep is a full passage simulation."""
     if cfg.algo == "ppo":
-        n_steps = max(8, min(64, cfg.total_timesteps // max(1, n_envs)))
-        batch = max(8, min(64, n_steps * n_envs))
-        while (n_steps * n_envs) % batch:
+        # at least ~4 policy updates within the budget, at most 64 steps per env between updates, and a
+        # rollout length that divides the budget (PPO collects whole rollouts: no silent overshoot)
+        per_env = -(-cfg.total_timesteps // max(1, n_envs))
+        n_steps = next(n for n in range(max(2, min(64, per_env // 4)), 0, -1) if per_env % n == 0 or n == 1)
+        n_steps = max(2, n_steps)
+        batch = n_steps * n_envs
+        while batch > 64 and batch % 2 == 0:
             batch //= 2
         return {"n_steps": n_steps, "batch_size": max(2, batch), "n_epochs": 10, "gamma": 0.0, "gae_lambda": 1.0,
                 "learning_rate": 3e-4, "ent_coef": 0.0}  # fmt: skip
@@ -95,7 +100,9 @@ def run(cfg: TrainConfig) -> dict:
     cls = PPO if cfg.algo == "ppo" else SAC
     model = cls("MlpPolicy", venv, seed=cfg.seed, verbose=0, device="cpu", **_hyperparameters(cfg, cfg.n_envs))
     model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
-    callbacks = []
+    from .rl.callbacks import BestDesignCallback
+
+    callbacks = [BestDesignCallback(out / "best_design.json")]
     if cfg.checkpoint_freq:
         callbacks.append(CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(out / "checkpoints"),
                                             name_prefix=cfg.algo, save_vecnormalize=True))  # fmt: skip
@@ -108,7 +115,7 @@ def run(cfg: TrainConfig) -> dict:
                                       eval_freq=max(1, cfg.eval_freq // cfg.n_envs), log_path=str(out / "eval"),
                                       best_model_save_path=str(out / "eval"), deterministic=True))  # fmt: skip
     t0 = time.perf_counter()
-    model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks) if callbacks else None,
+    model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
                 progress_bar=cfg.progress_bar)  # fmt: skip
     wall = time.perf_counter() - t0
     model.save(out / "model.zip")

@@ -200,3 +200,22 @@ def test_rollout_bad_policy_exits_2(tmp_path):
     p = _run("agents.rollout", "--policy", "nominal", "--episodes", "0", "--out", str(tmp_path), check=False,
              timeout=120)  # fmt: skip
     assert p.returncode == 2 and "episodes" in p.stderr
+
+
+@pytest.mark.slow
+def test_headline_study_end_to_end(tmp_path):
+    out = tmp_path / "headline"
+    _run("agents.headline", "--out", str(out), "--budget", "4", "--fidelity", "fast", "--verify-fidelity", "fast",
+         "--stretch", "short", "--methods", "random", "--algos", "ppo", "--workers", "2")  # fmt: skip
+    rows = _rows(out / "headline.csv")
+    assert [(r["agent"], r["design"]) for r in rows] == [("random", "optimiser best"), ("ppo", "policy"),
+                                                          ("ppo", "best tried")]  # fmt: skip
+    assert all(int(r["passages"]) == 9 * int(r["evaluations"]) for r in rows)
+    assert int(rows[1]["evaluations"]) == 4  # PPO's rollouts divide the budget: no overshoot
+    for r in rows:
+        assert np.isfinite(float(r["mean_impact_kN"])) and float(r["mean_impact_kN"]) > 98.1
+    # verify fidelity = search fidelity here: the verified objective reproduces the search objective
+    assert float(rows[0]["verified_objective"]) == pytest.approx(float(rows[0]["search_objective"]), rel=1e-9)
+    assert float(rows[2]["verified_objective"]) == pytest.approx(float(rows[2]["search_objective"]), rel=1e-6)
+    for f in ("headline.md", "scenarios.md", "history.png", "profiles.png", "force_traces.png", "config.json"):
+        assert (out / f).exists(), f
