@@ -8,6 +8,7 @@ with one or two loops. All arrays are flat, contiguous float64 (bool for masks);
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
@@ -151,3 +152,85 @@ def add_columns(u, kernel, ny, nx, idx, dp, k):
             base = jy * nx
             for jx in range(nx):
                 u[base + jx] += w * kernel[ky, jx - ix + nx - 1]
+
+
+# ---- dense active set on the candidate cells (approach control, ``solver._solve_subset``) -------------------
+
+
+@numba.njit(cache=True, nogil=True)
+def subset_matrix(kernel, wy, wx, ys, xs, series, A):
+    """A[i, j] = kernel[ys_i − ys_j + wy − 1, xs_i − xs_j + wx − 1] + series for the listed cells (window
+    coordinates ``ys``, ``xs`` of a ``wy × wx`` window whose non-periodic kernel is ``kernel``)."""
+    n = ys.size
+    for i in range(n):
+        yi = ys[i] + wy - 1
+        xi = xs[i] + wx - 1
+        for j in range(n):
+            A[i, j] = kernel[yi - ys[j], xi - xs[j]] + series
+
+
+@numba.njit(cache=True, nogil=True)
+def active_set(A, rhs, C, max_iter):
+    """Kalker's active-set algorithm on a dense SPD matrix: p ≥ 0, d = A p − rhs ≥ 0, p·d = 0.
+
+    ``C`` (bool, modified in place) is the initial contact set. Each iteration solves A_CC p_C = rhs_C by
+    Cholesky, drops the cells with p < 0, or else adds the exterior cells with d < 0 (relative tolerance
+    1e-13 of max p · A_00). Returns (p, iterations, status): status 1 converged, −1 iteration limit.
+    """
+    n = rhs.size
+    p = np.zeros(n)
+    ci = np.empty(n, dtype=np.int64)
+    for it in range(1, max_iter + 1):
+        m = 0
+        for i in range(n):
+            if C[i]:
+                ci[m] = i
+                m += 1
+        if m == 0:  # everything released: restart from all cells that the rigid overlap loads
+            for i in range(n):
+                C[i] = rhs[i] > 0.0
+            continue
+        M = np.empty((m, m))
+        for a in range(m):
+            ia = ci[a]
+            for b in range(m):
+                M[a, b] = A[ia, ci[b]]
+        L = np.linalg.cholesky(M)
+        y = np.empty(m)
+        for a in range(m):
+            s = rhs[ci[a]]
+            for b in range(a):
+                s -= L[a, b] * y[b]
+            y[a] = s / L[a, a]
+        x = np.empty(m)
+        for a in range(m - 1, -1, -1):
+            s = y[a]
+            for b in range(a + 1, m):
+                s -= L[b, a] * x[b]
+            x[a] = s / L[a, a]
+        neg = False
+        for a in range(m):
+            if x[a] < 0.0:
+                C[ci[a]] = False
+                neg = True
+        if neg:
+            continue
+        p[:] = 0.0
+        xmax = 0.0
+        for a in range(m):
+            p[ci[a]] = x[a]
+            if x[a] > xmax:
+                xmax = x[a]
+        lim = -1e-13 * xmax * A[0, 0]
+        add = False
+        for i in range(n):
+            if not C[i]:
+                di = -rhs[i]
+                for a in range(m):
+                    di += A[i, ci[a]] * x[a]
+                if di < lim:
+                    C[i] = True
+                    add = True
+        if not add:
+            return p, it, 1
+    return p, max_iter, -1

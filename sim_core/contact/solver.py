@@ -20,6 +20,14 @@ Two algorithms solve it to the same discrete solution:
 * ``"dense"`` — the reference: Kalker's active-set algorithm (NORM) with dense influence matrices. Solve
   the equality problem on the contact set C (Cholesky of A_CC; for force control the multiplier δ by the
   Schur complement), drop cells with p < 0, add exterior cells with d < 0, repeat. O(|C|³) per iteration.
+* ``"subset"`` — the same active-set algorithm for approach control on exactly the cells that can touch.
+  With δ prescribed, a cell with h ≥ δ can never carry pressure (d = h − δ + u ≥ u ≥ 0), so the problem
+  lives on the candidate set S = {h < δ}: typically a few hundred cells of a potential contact area of
+  thousands (two patches far apart, or a long thin overlap, fill their bounding box poorly). A_SS is built
+  once (compiled gather), the iteration starts from the cells with h < (δ + min h)/2 (the Hertzian contact
+  set: half the overlap area), and each Cholesky of A_CC is compiled. The solution is exact to rounding
+  (residual ~1e-12). Auto-selected for approach control when |S| ≤ ``SUBSET_AUTO_MAX_CELLS``; should its
+  iteration limit be reached, the solve falls back to the iterative methods.
 * ``"fft"`` — matrix-free: a bound-constrained, preconditioned conjugate-gradient iteration in the spirit of
   Polonsky & Keer (Wear 231, 1999) and Vollebregt (J. Comput. Phys. 257, 2014). Products A·t are exact
   non-periodic FFT convolutions (:class:`~sim_core.contact.influence.InfluenceOperator`); the
@@ -68,6 +76,7 @@ from .influence import STEEL_ON_STEEL, MaterialPair, dense_influence_operator, i
 __all__ = [
     "DENSE_AUTO_MAX_CELLS",
     "DENSE_AUTO_MAX_CELLS_WARM",
+    "SUBSET_AUTO_MAX_CELLS",
     "ContactConvergenceError",
     "ContactPatch",
     "NormalContactResult",
@@ -82,6 +91,12 @@ DENSE_AUTO_MAX_CELLS = 144
 DENSE_AUTO_MAX_CELLS_WARM = 324
 #: ``method="dense"`` refuses windows larger than this (its matrices grow as cells²).
 DENSE_MAX_CELLS = 6400
+#: Approach control, ``method="auto"``: when at most this many cells have gap < δ (the only cells that can
+#: touch), the problem is solved on exactly those cells by Kalker's active set with a compiled Cholesky
+#: ("subset"); measured crossover against "fft" on this machine (see ``_solve_subset``).
+SUBSET_AUTO_MAX_CELLS = 600
+#: ``method="subset"`` refuses more candidate cells than this.
+SUBSET_MAX_CELLS = 4000
 #: Force control: estimate of the elastic approach from Q = c E* δ √S(δ) (S = rigid-overlap area). Hertz
 #: gives c ∈ [0.532, 1.07] for every ellipse eccentricity and a flat punch 1.13, so c = 0.5 over-estimates δ.
 _APPROACH_ESTIMATE_C = 0.5
@@ -386,6 +401,52 @@ def _solve_dense(h, kernel, dA, a00, force, approach, p_init, max_iter, threshol
     )
 
 
+def _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_iter, tol, forced):
+    """Approach control on the candidate cells S = {h < δ} only (module docstring, "subset").
+
+    Returns the result, or None when ``method="auto"`` should use another method (too many candidates, or
+    the active set hit its iteration limit). Cost on the crossing's two-patch problems (≈ 350 candidates in
+    windows of ≈ 2500 cells): ≈ 0.7 ms against ≈ 3.6 ms for the windowed fft solve, same solution.
+    """
+    S = h < approach
+    n = int(np.count_nonzero(S))
+    limit = SUBSET_MAX_CELLS if forced else SUBSET_AUTO_MAX_CELLS
+    if n > limit:
+        if forced:
+            raise ParameterError(f"method='subset' is limited to {SUBSET_MAX_CELLS} candidate cells (gap < "
+                                 f"approach), got {n}; use method='fft'")  # fmt: skip
+        return None
+    win = _window_for(h, approach, 0)  # quantised bounding box: memoised operators are reused
+    op = influence_operator(win.shape[0], win.shape[1], dx, dy, materials)
+    Sw = win.crop(S)
+    ys, xs = np.nonzero(Sw)
+    hs = win.crop(h)[Sw]
+    A = np.empty((n, n))
+    _k.subset_matrix(op.kernel, win.shape[0], win.shape[1], ys.astype(np.int64), xs.astype(np.int64),
+                     float(series), A)  # fmt: skip
+    rhs = approach - hs
+    C = None
+    if p_warm is not None:
+        C = np.ascontiguousarray(win.crop(p_warm)[Sw] > 0)
+    if C is None or not C.any():
+        C = hs < 0.5 * (approach + float(hs.min()))
+    p, iters, status = _k.active_set(A, rhs, C, max_iter if max_iter is not None else 100)
+    if status < 0:
+        if forced:
+            raise ContactConvergenceError(f"subset active set did not converge in {iters} iterations",
+                                          residual=math.inf, iterations=iters)  # fmt: skip
+        return None
+    res = _natural_residual(p, A @ p - rhs, op.diagonal)
+    if res > max(_RESIDUAL_SAFETY * tol, 1e-10):
+        if forced:
+            raise ContactConvergenceError(f"subset active set ended with residual {res:.3g} > tol/2",
+                                          residual=res, iterations=iters)  # fmt: skip
+        return None
+    pw = np.zeros(win.shape)
+    pw[Sw] = p
+    return _result(win.embed(pw), approach, dx, dy, origin, iters, res, "subset", (win.rows, win.cols), 0)
+
+
 # ----------------------------------------------------------------------------------------------------------
 # Matrix-free: bound-constrained preconditioned conjugate gradients with FFT products
 # ----------------------------------------------------------------------------------------------------------
@@ -632,9 +693,10 @@ def solve_normal(gap, dx: float, dy: float, *, force=None, approach=None,
     max_iter : int, optional
         Iteration limit (default 200 for "dense", 50 + 4 √cells for "fft"); exceeding it raises
         :class:`ContactConvergenceError` with the residual reached.
-    method : "auto" | "dense" | "fft"
-        "auto": dense for windows of at most ``DENSE_AUTO_MAX_CELLS`` cells (``DENSE_AUTO_MAX_CELLS_WARM``
-        with a warm start), else fft.
+    method : "auto" | "dense" | "subset" | "fft"
+        "auto": approach control with at most ``SUBSET_AUTO_MAX_CELLS`` candidate cells (gap < δ): subset;
+        otherwise dense for windows of at most ``DENSE_AUTO_MAX_CELLS`` cells (``DENSE_AUTO_MAX_CELLS_WARM``
+        with a warm start), else fft. "subset" needs approach control (module docstring).
     potential_area : "auto" | "full"
         "auto": solve only on the window of cells that can touch (:func:`potential_contact_area`; the
         result is verified to be the solution on the full grid and the window enlarged if not). "full":
@@ -664,7 +726,7 @@ def solve_normal(gap, dx: float, dy: float, *, force=None, approach=None,
     if not isinstance(materials, MaterialPair):
         raise ParameterError(f"materials must be a MaterialPair, got {materials!r}")
     tol = require_in_range("tol", tol, 1e-10, 1e-2)
-    method = require_choice("method", method, ("auto", "dense", "fft"))
+    method = require_choice("method", method, ("auto", "dense", "subset", "fft"))
     potential_area = require_choice("potential_area", potential_area, ("auto", "full"))
     pad = require_int("pad [cells]", pad, minimum=0)
     if max_iter is not None:
@@ -716,6 +778,14 @@ def _solve_normal(h, dx, dy, force, approach, materials, *, p_warm_src, tol, max
         return _result(np.zeros_like(h), approach, dx, dy, origin, 0, 0.0, "none", full, 0)
     if force is not None and force == 0.0:
         return _result(np.zeros_like(h), h0, dx, dy, origin, 0, 0.0, "none", full, 0)
+
+    if method == "subset" and approach is None:
+        raise ParameterError("method='subset' needs approach control (give approach=, not force=)")
+    if approach is not None and method in ("auto", "subset") and potential_area == "auto":
+        out = _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_iter, tol,
+                            forced=method == "subset")  # fmt: skip
+        if out is not None:
+            return out
 
     threshold = approach if approach is not None else _force_threshold(h, dA, force, estar)
 
