@@ -124,6 +124,23 @@ def _plt():
     return plt
 
 
+X_LABEL = "x from front of turnout [m]"
+
+
+def _finish(plt, fig, ax, path, xlabel: str, ylabel: str, tcp: bool = False) -> Path:
+    """Labels, grid, legend (and the TCP at 47.2 m); save as PNG at 120 dpi and close."""
+    if tcp:
+        ax.axvline(47.2, color="0.5", ls="--", lw=0.8)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
 def plot_history(values: Sequence[float], path: str | Path, title: str = "Optimisation history",
                  nominal: float | None = None) -> Path:  # fmt: skip
     plt = _plt()
@@ -133,15 +150,8 @@ def plot_history(values: Sequence[float], path: str | Path, title: str = "Optimi
     ax.plot(np.arange(1, v.size + 1), np.minimum.accumulate(v), color="C0", label="best so far")
     if nominal is not None:
         ax.axhline(nominal, color="C3", ls=":", label="nominal design")
-    ax.set_xlabel("evaluation")
-    ax.set_ylabel("objective (impact / static + penalties)")
     ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, ax, path, "evaluation", "objective (impact / static + penalties)")
 
 
 def plot_profiles(designs: dict[str, Design], path: str | Path) -> Path:
@@ -154,15 +164,7 @@ def plot_profiles(designs: dict[str, Design], path: str | Path) -> Path:
         x = np.linspace(z0 - 0.2, z1 + 0.2, 400)
         dz = hd.value(x) if hd is not None else np.zeros_like(x)
         ax.plot(x, dz * 1e3, label=f"{label} (k_p {d.pad_stiffness / 1e6:.0f} kN/mm)")
-    ax.axvline(47.2, color="0.5", ls="--", lw=0.8)
-    ax.set_xlabel("x from front of turnout [m]")
-    ax.set_ylabel("wing-rail height correction [mm]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, ax, path, X_LABEL, "wing-rail height correction [mm]", tcp=True)
 
 
 def plot_force_traces(designs: dict[str, Design], path: str | Path, *, settings: PassageSettings | None = None,
@@ -176,15 +178,7 @@ def plot_force_traces(designs: dict[str, Design], path: str | Path, *, settings:
         tr = r.traces[0]
         ax.plot(tr.x, tr.contact_force / 1e3, label=f"{label}: {r.passages[0].impact_load / 1e3:.0f} kN")
     ax.set_xlim(46.0, 48.5)
-    ax.axvline(47.2, color="0.5", ls="--", lw=0.8)
-    ax.set_xlabel("x from front of turnout [m]")
-    ax.set_ylabel("contact force [kN]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(plt, fig, ax, path, X_LABEL, "contact force [kN]", tcp=True)
 
 
 def _read_json(path: str | Path):

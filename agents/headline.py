@@ -3,7 +3,7 @@ scenario set at the same simulation budget, and the designs found are verified a
 
     python -m agents.headline --out results/headline [--budget 60] [--seed 0] [--fidelity fast]
                               [--verify-fidelity default] [--methods cma,optuna,de,random] [--algos ppo,sac]
-                              [--workers 2 | --dask [ADDRESS]]
+                              [--workers 2 | --dask [ADDRESS]] [--reuse]
 
 Protocol (multi-fidelity, as design offices do: search cheaply, confirm carefully):
 
@@ -58,6 +58,7 @@ class HeadlineConfig:
     n_control: int = 6
     workers: int = 2
     dask: str | None = None
+    reuse: bool = False  # keep an agent's earlier search in DIR when its configuration is the same
 
     def __post_init__(self):
         require_int("budget", self.budget, minimum=2)
@@ -87,13 +88,28 @@ class _Found:
     evaluations: int = 0  # design evaluations actually spent (PPO collects whole rollouts)
 
 
+def _reusable(sub: Path, config, files: tuple[str, ...], ignore: tuple[str, ...] = ()) -> bool:
+    """An earlier run in ``sub`` with the same configuration (apart from ``ignore``) and all its files."""
+    try:
+        old = json.loads((sub / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    new = json.loads(json.dumps(dataclasses.asdict(config)))
+    same = {k: v for k, v in old.items() if k not in ignore} == {k: v for k, v in new.items() if k not in ignore}
+    return same and all((sub / f).exists() for f in files)
+
+
 def _run_optimiser(cfg: HeadlineConfig, method: str) -> _Found:
     from .optimize import OptimizeConfig, run
 
     sub = Path(cfg.out) / method
-    p = run(OptimizeConfig(method=method, design="wing_rail", budget=cfg.budget, seed=cfg.seed, out=str(sub),
-                           scenarios="robust", fidelity=cfg.fidelity, stretch=cfg.stretch, n_control=cfg.n_control,
-                           workers=cfg.workers, dask=cfg.dask, plots=True))  # fmt: skip
+    oc = OptimizeConfig(method=method, design="wing_rail", budget=cfg.budget, seed=cfg.seed, out=str(sub),
+                        scenarios="robust", fidelity=cfg.fidelity, stretch=cfg.stretch, n_control=cfg.n_control,
+                        workers=cfg.workers, dask=cfg.dask, plots=True)  # fmt: skip
+    if cfg.reuse and _reusable(sub, oc, ("best.json", "history.csv")):
+        p = json.loads((sub / "best.json").read_text())
+    else:
+        p = run(oc)
     with (sub / "history.csv").open() as fh:
         curve = np.array([float(r["best_so_far"]) for r in csv.DictReader(fh)])
     return _Found(method, "optimiser best", np.asarray(p["best_unit"]), p["best_objective"], p["evaluations_to_best"],
@@ -120,7 +136,10 @@ def _run_rl(cfg: HeadlineConfig, algo: str) -> list[_Found]:
     tc = TrainConfig(algo=algo, design="wing_rail", total_timesteps=cfg.budget, seed=cfg.seed, out=str(sub),
                      n_envs=min(cfg.workers, 2) if cfg.dask is None else 2, vec="subproc", scenarios="robust",
                      fidelity=cfg.fidelity, stretch=cfg.stretch, n_control=cfg.n_control, progress_bar=False)  # fmt: skip
-    s = run(tc)
+    if cfg.reuse and _reusable(sub, tc, ("model.zip", "vecnormalize.pkl", "best_design.json", "summary.json")):
+        s = json.loads((sub / "summary.json").read_text())
+    else:
+        s = run(tc)
     env = CrossingDesignEnv(**env_kwargs(tc))
     obs, _ = env.reset(seed=cfg.seed)
     model, norm = load_policy(sub / "model.zip", env)
@@ -188,6 +207,8 @@ def run(cfg: HeadlineConfig = HeadlineConfig()) -> dict:
             "nominal_objective": rn.objective,
             "mean_impact_kN": s["mean_impact_design_kN"], "mean_change_percent": s["mean_change_percent"],
             "worst_impact_kN": s["worst_impact_design_kN"], "worst_change_percent": s["worst_change_percent"],
+            "mean_max_pressure_MPa": r.max_contact_pressure / 1e6 if r.aggregate == "mean" else float("nan"),
+            "worst_max_pressure_MPa": max(q.max_contact_pressure for q in r.passages) / 1e6,
             "feasible": r.feasible, "wing_offsets_mm": [round(1e3 * v, 3) for v in c.design.wing_offsets],
         })  # fmt: skip
     with (out / "headline.csv").open("w", newline="") as fh:
@@ -198,12 +219,16 @@ def run(cfg: HeadlineConfig = HeadlineConfig()) -> dict:
     sn = comps[0].summary()
     md = [f"Nominal crossing at `{cfg.verify_fidelity}`: mean impact {sn['mean_impact_nominal_kN']:.1f} kN, worst "
           f"{sn['worst_impact_nominal_kN']:.1f} kN over the 9 scenarios (objective {rn.objective:.4f}).", "",
+          f"Nominal max contact pressure: mean {rn.max_contact_pressure / 1e6:.0f} MPa, highest "
+          f"{max(q.max_contact_pressure for q in rn.passages) / 1e6:.0f} MPa (elastic half-space).", "",
           "| agent | design | evaluations (passages) | best found after | wall time | mean impact | vs nominal | "
-          "worst case | vs nominal | offsets [mm] |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+          "worst case | vs nominal | max pressure (mean / highest) | offsets [mm] |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         md.append(f"| {r['agent']} | {r['design']} | {r['evaluations']} ({r['passages']}) | "
                   f"{r['evaluations_to_best'] or '–'} | {r['wall_time_s'] / 60:.0f} min | {r['mean_impact_kN']:.1f} kN | "
                   f"{r['mean_change_percent']:+.1f} % | {r['worst_impact_kN']:.1f} kN | {r['worst_change_percent']:+.1f} % | "
+                  f"{r['mean_max_pressure_MPa']:.0f} / {r['worst_max_pressure_MPa']:.0f} MPa | "
                   f"{' / '.join(f'{v:+.2f}' for v in r['wing_offsets_mm'])} |")  # fmt: skip
     (out / "headline.md").write_text("\n".join(md) + "\n")
     (out / "scenarios.md").write_text(f"Best design: {rows[ibest]['agent']} ({rows[ibest]['design']})\n\n"
@@ -219,13 +244,7 @@ def run(cfg: HeadlineConfig = HeadlineConfig()) -> dict:
         seen.add(f.agent)
         ax.step(np.arange(1, f.curve.size + 1) * passages_per_eval, f.curve, where="post", label=f.agent)
     ax.axhline(nominal_search, color="0.3", ls=":", label="nominal crossing")
-    ax.set_xlabel("simulated passages")
-    ax.set_ylabel(f"best objective so far ({cfg.fidelity})")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "history.png", dpi=120)
-    plt.close(fig)
+    evaluation._finish(plt, fig, ax, out / "history.png", "simulated passages", f"best objective so far ({cfg.fidelity})")
     evaluation.plot_profiles({"nominal": nominal, **{f"{f.agent} ({f.kind})": d for f, d in zip(found, designs[1:])}},
                              out / "profiles.png")  # fmt: skip
     evaluation.plot_force_traces({"nominal": nominal, f"{rows[ibest]['agent']} ({rows[ibest]['design']})":
@@ -250,6 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--n-control", type=int, default=6)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--dask", nargs="?", const="", default=None, metavar="ADDRESS")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep each agent's earlier search in --out when its configuration is unchanged")
     return ap
 
 
@@ -259,7 +280,8 @@ def main(argv=None) -> int:
     try:
         cfg = HeadlineConfig(out=a.out, budget=a.budget, seed=a.seed, fidelity=a.fidelity,
                              verify_fidelity=a.verify_fidelity, methods=split(a.methods), algos=split(a.algos),
-                             stretch=a.stretch, n_control=a.n_control, workers=a.workers, dask=a.dask)  # fmt: skip
+                             stretch=a.stretch, n_control=a.n_control, workers=a.workers, dask=a.dask,
+                             reuse=a.reuse)  # fmt: skip
         p = run(cfg)
     except ParameterError as exc:
         print(f"agents.headline: error: {exc}", file=sys.stderr)

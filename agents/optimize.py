@@ -31,7 +31,7 @@ from sim_core.fidelity import FIDELITY
 
 from .optimizers import OPTIMIZERS, Bounds, OptimizerError, make_optimizer
 
-DESIGNS = ("wing_rail", "pad_stiffness", "both")
+from ._cli import DESIGNS, add_simulation_arguments, config_from_args, run_main
 
 
 @dataclass(frozen=True)
@@ -129,15 +129,10 @@ def run(cfg: OptimizeConfig) -> dict:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m agents.optimize", description=__doc__.split("\n")[0])
     ap.add_argument("--method", required=True, choices=sorted(OPTIMIZERS))
-    ap.add_argument("--design", default="wing_rail", choices=DESIGNS)
     ap.add_argument("--budget", type=int, required=True, help="number of design evaluations")
-    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--scenarios", default="robust", choices=("robust", "reference"))
+    add_simulation_arguments(ap, scenarios=("robust", "reference"), default_scenarios="robust")
     ap.add_argument("--aggregate", default="mean", choices=("mean", "worst"))
-    ap.add_argument("--fidelity", default="default", choices=sorted(FIDELITY))
-    ap.add_argument("--stretch", default="paper", choices=("paper", "short"))
-    ap.add_argument("--n-control", type=int, default=6, help="wing-rail control points")
     ap.add_argument("--batch-size", type=int, default=None, help="evaluations per batch (default: method's)")
     ap.add_argument("--workers", type=int, default=2, help="parallel processes (local) or Dask workers")
     ap.add_argument("--dask", nargs="?", const="", default=None, metavar="ADDRESS",
@@ -147,20 +142,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        cfg = OptimizeConfig(method=args.method, design=args.design, budget=args.budget, seed=args.seed, out=args.out,
-                             scenarios=args.scenarios, aggregate=args.aggregate, fidelity=args.fidelity,
-                             stretch=args.stretch, n_control=args.n_control, batch_size=args.batch_size,
-                             workers=args.workers, dask=args.dask, plots=not args.no_plots)  # fmt: skip
-        res = run(cfg)
-    except (ParameterError, OptimizerError) as exc:
-        print(f"agents.optimize: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"{cfg.method}: best objective {res['best_objective']:.4f} (nominal {res['nominal_objective']:.4f}, "
-          f"{res['objective_change_percent']:+.1f} %) after {res['evaluations']} evaluations in "
-          f"{res['wall_time_s']:.0f} s; files in {cfg.out}")  # fmt: skip
-    return 0
+    def report(cfg, res):
+        return (f"{cfg.method}: best objective {res['best_objective']:.4f} (nominal {res['nominal_objective']:.4f}, "
+                f"{res['objective_change_percent']:+.1f} %) after {res['evaluations']} evaluations in "
+                f"{res['wall_time_s']:.0f} s; files in {cfg.out}")  # fmt: skip
+
+    return run_main("agents.optimize", build_parser(), argv,
+                    lambda a: config_from_args(OptimizeConfig, a, plots=not a.no_plots), run, report,
+                    (ParameterError, OptimizerError))  # fmt: skip
 
 
 if __name__ == "__main__":

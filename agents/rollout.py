@@ -32,7 +32,7 @@ import numpy as np
 from sim_core._validate import ParameterError, require_choice, require_in_range, require_int
 from sim_core.fidelity import FIDELITY
 
-from .optimize import DESIGNS
+from ._cli import DESIGNS, add_simulation_arguments, config_from_args, run_main
 
 
 @dataclass(frozen=True)
@@ -154,29 +154,15 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--policy", required=True, help="nominal | random | FILE.json | MODEL.zip")
     ap.add_argument("--episodes", type=int, required=True)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--design", default="wing_rail", choices=DESIGNS)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--scenarios", default="random", choices=("random", "reference", "robust"))
-    ap.add_argument("--fidelity", default="default", choices=sorted(FIDELITY))
-    ap.add_argument("--stretch", default="paper", choices=("paper", "short"))
+    add_simulation_arguments(ap, scenarios=("random", "reference", "robust"), default_scenarios="random")
     ap.add_argument("--horizon", type=int, default=1, help="1: one-shot design; >1: iterative redesign")
     ap.add_argument("--redesign-step", type=float, default=0.25, help="largest design change per step (horizon > 1)")
-    ap.add_argument("--n-control", type=int, default=6)
     return ap
 
 
 def main(argv=None) -> int:
-    a = build_parser().parse_args(argv)
-    try:
-        cfg = RolloutConfig(policy=a.policy, episodes=a.episodes, out=a.out, design=a.design, seed=a.seed,
-                            scenarios=a.scenarios, fidelity=a.fidelity, stretch=a.stretch, horizon=a.horizon,
-                            redesign_step=a.redesign_step, n_control=a.n_control)  # fmt: skip
-        path = run(cfg)
-    except (ParameterError, ValueError) as exc:
-        print(f"agents.rollout: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"rollout written to {path}")
-    return 0
+    return run_main("agents.rollout", build_parser(), argv, lambda a: config_from_args(RolloutConfig, a), run,
+                    lambda cfg, path: f"rollout written to {path}", (ParameterError, ValueError))  # fmt: skip
 
 
 if __name__ == "__main__":

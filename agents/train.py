@@ -22,10 +22,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim_core._validate import ParameterError, require_choice, require_int
+from sim_core._validate import require_choice, require_int
 from sim_core.fidelity import FIDELITY
 
-from .optimize import DESIGNS
+from ._cli import DESIGNS, add_simulation_arguments, config_from_args, run_main
 from .rl.factory import ALGOS, make_vec_env
 
 
@@ -134,16 +134,11 @@ def run(cfg: TrainConfig) -> dict:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n")[0])
     ap.add_argument("--algo", required=True, choices=ALGOS)
-    ap.add_argument("--design", default="wing_rail", choices=DESIGNS)
     ap.add_argument("--total-timesteps", type=int, required=True)
-    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
+    add_simulation_arguments(ap, scenarios=("random", "reference", "robust"), default_scenarios="random")
     ap.add_argument("--n-envs", type=int, default=2)
     ap.add_argument("--vec", default="subproc", choices=("dummy", "subproc"))
-    ap.add_argument("--scenarios", default="random", choices=("random", "reference", "robust"))
-    ap.add_argument("--fidelity", default="default", choices=sorted(FIDELITY))
-    ap.add_argument("--stretch", default="paper", choices=("paper", "short"))
-    ap.add_argument("--n-control", type=int, default=6)
     ap.add_argument("--eval-freq", type=int, default=0, help="evaluate every N timesteps (0: off)")
     ap.add_argument("--eval-episodes", type=int, default=3)
     ap.add_argument("--checkpoint-freq", type=int, default=0, help="checkpoint every N timesteps (0: off)")
@@ -152,18 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    a = build_parser().parse_args(argv)
-    try:
-        cfg = TrainConfig(algo=a.algo, design=a.design, total_timesteps=a.total_timesteps, seed=a.seed, out=a.out,
-                          n_envs=a.n_envs, vec=a.vec, scenarios=a.scenarios, fidelity=a.fidelity, stretch=a.stretch,
-                          n_control=a.n_control, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes,
-                          checkpoint_freq=a.checkpoint_freq, progress_bar=not a.no_progress)  # fmt: skip
-        s = run(cfg)
-    except ParameterError as exc:
-        print(f"agents.train: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"{cfg.algo}: {s['total_timesteps']} timesteps in {s['wall_time_s']:.0f} s; model in {cfg.out}/model.zip")
-    return 0
+    return run_main("agents.train", build_parser(), argv,
+                    lambda a: config_from_args(TrainConfig, a, progress_bar=not a.no_progress), run,
+                    lambda cfg, s: f"{cfg.algo}: {s['total_timesteps']} timesteps in {s['wall_time_s']:.0f} s; "
+                                   f"model in {cfg.out}/model.zip")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -58,8 +58,10 @@ FIDELITY: dict[str, Fidelity] = {
     # quick look / RL inner loops: coarse contact grid, 300 Hz track
     "fast": Fidelity("fast", time_step=2e-4, cell_length=2.0e-3, cell_width=1.0e-3, max_frequency=300.0,
                      history_duration=0.08, contact_tol=1e-4),
-    # the project's default: 2 % of a refined run on the impact load (convergence study)
-    "default": Fidelity("default", time_step=2e-4, cell_length=1.0e-3, cell_width=0.5e-3, max_frequency=500.0,
+    # the project's default: 2 % of a refined run on the impact load (convergence study). 750 Hz rather than
+    # the paper's 500 Hz: the modes between 500 and 750 Hz change the impact by up to 1.6 % (dy = -2 mm) and
+    # cost nothing measurable (the contact solves dominate a passage, not the modal state updates)
+    "default": Fidelity("default", time_step=2e-4, cell_length=1.0e-3, cell_width=0.5e-3, max_frequency=750.0,
                         history_duration=0.1, contact_tol=1e-4),
     # the paper's resolution: cells <= 0.5 mm, dt <= 2e-5 s, Green's-function convolution
     "paper": Fidelity("paper", time_step=2e-5, cell_length=0.5e-3, cell_width=0.5e-3, max_frequency=500.0,

@@ -1,0 +1,47 @@
+"""What the agents' command lines share: the simulation arguments, config-from-arguments, error handling."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from typing import Any, Callable, Sequence
+
+from sim_core._validate import ParameterError
+from sim_core.fidelity import FIDELITY
+
+DESIGNS = ("wing_rail", "pad_stiffness", "both")
+STRETCH_NAMES = ("paper", "short")
+
+
+def add_simulation_arguments(ap: argparse.ArgumentParser, *, scenarios: Sequence[str], default_scenarios: str,
+                             design: bool = True) -> None:  # fmt: skip
+    """--design, --seed, --scenarios, --fidelity, --stretch, --n-control (defaults: the env's)."""
+    if design:
+        ap.add_argument("--design", default="wing_rail", choices=DESIGNS)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scenarios", default=default_scenarios, choices=tuple(scenarios))
+    ap.add_argument("--fidelity", default="default", choices=sorted(FIDELITY))
+    ap.add_argument("--stretch", default="paper", choices=STRETCH_NAMES,
+                    help="paper: 37.2-57.2 m (default); short: 45-50 m")  # fmt: skip
+    ap.add_argument("--n-control", type=int, default=6, help="wing-rail control points")
+
+
+def config_from_args(cls, args: argparse.Namespace, **values: Any):
+    """The config dataclass ``cls`` from the parsed arguments of the same names (plus ``values``)."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    return cls(**{**{k: v for k, v in vars(args).items() if k in names}, **values})
+
+
+def run_main(prog: str, parser: argparse.ArgumentParser, argv, make_config: Callable, run: Callable,
+             report: Callable[[Any, Any], str], errors: tuple = (ParameterError,)) -> int:  # fmt: skip
+    """Parse, build the config, run; invalid input → a message naming the field on stderr and exit status 2."""
+    args = parser.parse_args(argv)
+    try:
+        cfg = make_config(args)
+        result = run(cfg)
+    except errors as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    print(report(cfg, result))
+    return 0
