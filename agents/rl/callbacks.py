@@ -25,7 +25,8 @@ class BestDesignCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         for r, info in zip(self.locals["rewards"], self.locals["infos"]):
-            r = float(r)
+            # the env's own float64 reward (the VecEnv buffer holds it as float32)
+            r = float(info.get("reward_terms", {}).get("reward", r))
             if "design_unit" not in info or not math.isfinite(r):
                 continue
             if self.best is None or r > self.best["reward"]:
