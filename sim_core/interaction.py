@@ -41,6 +41,7 @@ from .cache import to_jsonable
 from .contact import solve_normal
 from .contact.table import BoundedCache, ContactTable, gap_key
 from .convolution import GreenRailConvolution, ModalRailConvolution, WheelConvolution
+from ._threads import single_threaded_blas
 from .fidelity import FIDELITY, Fidelity, resolve_fidelity
 from .geometry import (
     ContactGeometry,
@@ -578,6 +579,13 @@ def simulate(scenario: Scenario = Scenario(), *, simulator: Simulator | None = N
 
     t0 = _time.perf_counter()
     setup = setup_passage(scenario, simulator)
+    with single_threaded_blas():  # small dense solves: threads only oversubscribe parallel passages
+        return _run_passage(scenario, setup, t0, snapshots, progress, timers)
+
+
+def _run_passage(scenario, setup, t0, snapshots, progress, timers) -> SimulationResult:
+    import time as _time
+
     state = init_passage(setup)
     n = setup.n_steps
     rec = {name: np.empty(n) for name in ("force", "wing", "nose", "plain", "ww", "wr", "appr", "pmax", "npatch",
