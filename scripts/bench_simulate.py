@@ -52,20 +52,6 @@ def main() -> int:
         med = statistics.median(walls)
         split = {k: statistics.median(tm[k] for tm in timers_all) / n * 1e6 for k in timers_all[0]}
 
-        class _NoTables(dict):  # baseline: every step a direct Kalker solve
-            def get(self, key, default=None):
-                return None
-
-            def __setitem__(self, key, value):
-                pass
-
-        base = Simulator()
-        base._panels, base._geometries, base._surfaces = sim._panels, sim._geometries, sim._surfaces
-        base.contact_tables = _NoTables()
-        base.region_gaps = {}
-        t = time.perf_counter()
-        simulate(sc, simulator=base)
-        t_base = time.perf_counter() - t
         from sim_core.contact import solver as _solver
 
         saved, _solver.SUBSET_AUTO_MAX_CELLS = _solver.SUBSET_AUTO_MAX_CELLS, 0
@@ -77,13 +63,12 @@ def main() -> int:
         finally:
             _solver.SUBSET_AUTO_MAX_CELLS = saved
         results[preset] = {"n_steps": n, "median_s": med, "first_run_s": cold, "per_step_us": split,
-                           "baseline_direct_every_step_s": t_base, "speedup_vs_baseline": t_base / med,
                            "baseline_windowed_contact_s": t_win, "speedup_vs_windowed": t_win / med,
                            "impact_load_kN": first.impact_load / 1e3}  # fmt: skip
         target = {"default": 1.0, "paper": 30.0}.get(preset)
         tgt = f" (target <= {target:g} s)" if target else ""
-        print(f"{preset:8s} {n:6d} steps: median {med:7.3f} s{tgt}; first run {cold:.2f} s; baseline (direct contact "
-              f"every step) {t_base:.2f} s = {t_base / med:.1f}x; windowed contact (no subset) {t_win:.2f} s = "
+        print(f"{preset:8s} {n:6d} steps: median {med:7.3f} s{tgt}; first run {cold:.2f} s; baseline: windowed "
+              f"contact (no subset method) {t_win:.2f} s = "
               f"{t_win / med:.1f}x; impact {first.impact_load / 1e3:.1f} kN")  # fmt: skip
         print("         per step [µs]: " + ", ".join(f"{k} {v:.1f}" for k, v in split.items()))
     if a.out:
