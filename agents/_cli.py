@@ -7,7 +7,7 @@ import dataclasses
 import sys
 from typing import Any, Callable, Sequence
 
-from sim_core._validate import ParameterError
+from sim_core._validate import ParameterError, require_choice, require_int
 from sim_core.fidelity import FIDELITY
 
 DESIGNS = ("wing_rail", "pad_stiffness", "both")
@@ -25,6 +25,18 @@ def add_simulation_arguments(ap: argparse.ArgumentParser, *, scenarios: Sequence
     ap.add_argument("--stretch", default="paper", choices=STRETCH_NAMES,
                     help="paper: 37.2-57.2 m (default); short: 45-50 m")  # fmt: skip
     ap.add_argument("--n-control", type=int, default=6, help="wing-rail control points")
+
+
+def validate_simulation_fields(cfg, scenarios: Sequence[str], design: bool = True) -> None:
+    """Validate the fields :func:`add_simulation_arguments` fills (``design``, ``seed``, ``scenarios``,
+    ``fidelity``, ``stretch``, ``n_control``) on a config dataclass; errors name the field."""
+    if design:
+        require_choice("design", cfg.design, DESIGNS)
+    require_int("seed", cfg.seed, minimum=0)
+    require_choice("scenarios", cfg.scenarios, tuple(scenarios))
+    require_choice("fidelity", cfg.fidelity, tuple(sorted(FIDELITY)))
+    require_choice("stretch", cfg.stretch, STRETCH_NAMES)
+    require_int("n_control", cfg.n_control, minimum=1)
 
 
 def config_from_args(cls, args: argparse.Namespace, **values: Any):

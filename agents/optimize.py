@@ -27,11 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from sim_core._validate import ParameterError, require_choice, require_int
-from sim_core.fidelity import FIDELITY
 
 from .optimizers import OPTIMIZERS, Bounds, OptimizerError, make_optimizer
 
-from ._cli import DESIGNS, add_simulation_arguments, config_from_args, run_main
+from ._cli import add_simulation_arguments, config_from_args, run_main, validate_simulation_fields
+
+SCENARIOS = ("robust", "reference")
 
 
 @dataclass(frozen=True)
@@ -53,14 +54,9 @@ class OptimizeConfig:
 
     def __post_init__(self):
         require_choice("method", self.method, tuple(sorted(OPTIMIZERS)))
-        require_choice("design", self.design, DESIGNS)
         require_int("budget", self.budget, minimum=1)
-        require_int("seed", self.seed, minimum=0)
-        require_choice("scenarios", self.scenarios, ("robust", "reference"))
+        validate_simulation_fields(self, SCENARIOS)
         require_choice("aggregate", self.aggregate, ("mean", "worst"))
-        require_choice("fidelity", self.fidelity, tuple(sorted(FIDELITY)))
-        require_choice("stretch", self.stretch, ("paper", "short"))
-        require_int("n_control", self.n_control, minimum=1)
         require_int("workers", self.workers, minimum=1)
         if self.batch_size is not None:
             require_int("batch_size", self.batch_size, minimum=1)
@@ -131,7 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--method", required=True, choices=sorted(OPTIMIZERS))
     ap.add_argument("--budget", type=int, required=True, help="number of design evaluations")
     ap.add_argument("--out", required=True)
-    add_simulation_arguments(ap, scenarios=("robust", "reference"), default_scenarios="robust")
+    add_simulation_arguments(ap, scenarios=SCENARIOS, default_scenarios="robust")
     ap.add_argument("--aggregate", default="mean", choices=("mean", "worst"))
     ap.add_argument("--batch-size", type=int, default=None, help="evaluations per batch (default: method's)")
     ap.add_argument("--workers", type=int, default=2, help="parallel processes (local) or Dask workers")

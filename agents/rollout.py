@@ -29,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from sim_core._validate import ParameterError, require_choice, require_in_range, require_int
-from sim_core.fidelity import FIDELITY
+from sim_core._validate import ParameterError, require_in_range, require_int
 
-from ._cli import DESIGNS, add_simulation_arguments, config_from_args, run_main
+from ._cli import add_simulation_arguments, config_from_args, run_main, validate_simulation_fields
+
+SCENARIOS = ("random", "reference", "robust")
 
 
 @dataclass(frozen=True)
@@ -50,15 +51,10 @@ class RolloutConfig:
     n_control: int = 6
 
     def __post_init__(self):
+        validate_simulation_fields(self, SCENARIOS)
         require_int("episodes", self.episodes, minimum=1)
-        require_choice("design", self.design, DESIGNS)
-        require_int("seed", self.seed, minimum=0)
-        require_choice("scenarios", self.scenarios, ("random", "reference", "robust"))
-        require_choice("fidelity", self.fidelity, tuple(sorted(FIDELITY)))
-        require_choice("stretch", self.stretch, ("paper", "short"))
         require_int("horizon", self.horizon, minimum=1)
         require_in_range("redesign_step", self.redesign_step, 1e-3, 2.0)
-        require_int("n_control", self.n_control, minimum=1)
         if self.policy not in ("nominal", "random"):
             p = Path(self.policy)
             if p.suffix not in (".json", ".zip"):
@@ -154,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--policy", required=True, help="nominal | random | FILE.json | MODEL.zip")
     ap.add_argument("--episodes", type=int, required=True)
     ap.add_argument("--out", required=True)
-    add_simulation_arguments(ap, scenarios=("random", "reference", "robust"), default_scenarios="random")
+    add_simulation_arguments(ap, scenarios=SCENARIOS, default_scenarios="random")
     ap.add_argument("--horizon", type=int, default=1, help="1: one-shot design; >1: iterative redesign")
     ap.add_argument("--redesign-step", type=float, default=0.25, help="largest design change per step (horizon > 1)")
     return ap

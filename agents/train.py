@@ -23,9 +23,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sim_core._validate import require_choice, require_int
-from sim_core.fidelity import FIDELITY
 
-from ._cli import DESIGNS, add_simulation_arguments, config_from_args, run_main
+from ._cli import add_simulation_arguments, config_from_args, run_main, validate_simulation_fields
+
+SCENARIOS = ("random", "reference", "robust")
 from .rl.factory import ALGOS, make_vec_env
 
 
@@ -48,16 +49,11 @@ class TrainConfig:
     progress_bar: bool = True
 
     def __post_init__(self):
+        validate_simulation_fields(self, SCENARIOS)
         require_choice("algo", self.algo, ALGOS)
-        require_choice("design", self.design, DESIGNS)
         require_int("total_timesteps", self.total_timesteps, minimum=1)
-        require_int("seed", self.seed, minimum=0)
         require_int("n_envs", self.n_envs, minimum=1)
         require_choice("vec", self.vec, ("dummy", "subproc"))
-        require_choice("scenarios", self.scenarios, ("random", "reference", "robust"))
-        require_choice("fidelity", self.fidelity, tuple(sorted(FIDELITY)))
-        require_choice("stretch", self.stretch, ("paper", "short"))
-        require_int("n_control", self.n_control, minimum=1)
         require_int("eval_freq", self.eval_freq, minimum=0)
         require_int("checkpoint_freq", self.checkpoint_freq, minimum=0)
 
@@ -73,8 +69,7 @@ def _hyperparameters(cfg: TrainConfig, n_envs: int) -> dict:
         # at least ~4 policy updates within the budget, at most 64 steps per env between updates, and a
         # rollout length that divides the budget (PPO collects whole rollouts: no silent overshoot)
         per_env = -(-cfg.total_timesteps // max(1, n_envs))
-        n_steps = next(n for n in range(max(2, min(64, per_env // 4)), 0, -1) if per_env % n == 0 or n == 1)
-        n_steps = max(2, n_steps)
+        n_steps = next((n for n in range(max(2, min(64, per_env // 4)), 1, -1) if per_env % n == 0), 2)
         batch = n_steps * n_envs
         while batch > 64 and batch % 2 == 0:
             batch //= 2
@@ -136,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--algo", required=True, choices=ALGOS)
     ap.add_argument("--total-timesteps", type=int, required=True)
     ap.add_argument("--out", required=True)
-    add_simulation_arguments(ap, scenarios=("random", "reference", "robust"), default_scenarios="random")
+    add_simulation_arguments(ap, scenarios=SCENARIOS, default_scenarios="random")
     ap.add_argument("--n-envs", type=int, default=2)
     ap.add_argument("--vec", default="subproc", choices=("dummy", "subproc"))
     ap.add_argument("--eval-freq", type=int, default=0, help="evaluate every N timesteps (0: off)")
