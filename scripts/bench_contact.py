@@ -378,6 +378,42 @@ def bench_small_windows(repeats):
         print(f"   {n:3d} {n * n:5d} {row[0]:10.2f} {row[1]:10.2f} {row[2]:9.2f} {row[3]:9.2f}")
 
 
+def _two_patch_gap(n, d):
+    """A wing-rail-like ellipse and a thin nose-like ellipse far apart (the crossing's two-point contact)."""
+    x = (np.arange(n) - n / 2 + 0.5) * d
+    X, Y = np.meshgrid(x, x)
+    wing = X**2 / (2 * 0.46) + (Y + 0.25 * n * d) ** 2 / (2 * 0.3)
+    nose = X**2 / (2 * 0.46) + (Y - 0.3 * n * d) ** 2 / (2 * 0.01) + 2e-6
+    return np.minimum(wing, nose)
+
+
+def bench_subset(repeats):
+    """Approach control: the "subset" method (cells with gap < δ only) vs the windowed fft path
+    (sets ``SUBSET_AUTO_MAX_CELLS``)."""
+    print("\n## Approach control: subset vs windowed fft (to 1e-4 p_max, as in the time loop; ms)")
+    print(f"   {'case':>22} {'window':>7} {'candidates':>10} {'subset':>8} {'fft':>8}")
+    cases = []
+    for n in (16, 24, 32, 40):  # Hertz sphere R = 0.3 m filling a ±1.5 a window
+        a, d = 4e-3, 3 * 4e-3 / n
+        x = (np.arange(n) - n / 2 + 0.5) * d
+        X, Y = np.meshgrid(x, x)
+        cases.append((f"Hertz {n}x{n}", (X**2 + Y**2) / (2 * 0.3), d, a * a / 0.3))
+    for n in (40, 50):
+        g = _two_patch_gap(n, 1e-3)
+        cases.append((f"two patches {n}x{n}", g, 1e-3, float(g.min()) + 40e-6))
+    for name, gap, d, delta in cases:
+        row = []
+        for meth in ("subset", "fft"):
+            solve_normal(gap, d, d, approach=delta, method=meth, tol=1e-4)
+            ts = []
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                solve_normal(gap, d, d, approach=delta, method=meth, tol=1e-4)
+                ts.append(time.perf_counter() - t0)
+            row.append(median_ms(ts))
+        print(f"   {name:>22} {gap.size:7d} {int(np.count_nonzero(gap < delta)):10d} {row[0]:8.2f} {row[1]:8.2f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats and steps (smoke run)")
@@ -418,6 +454,7 @@ def main(argv=None):
     n_steps = 60 if args.quick else 240
     bench_sequence(n_steps, have_cm, have_tm, peer_steps=n_steps)
     bench_small_windows(5 if args.quick else 15)
+    bench_subset(5 if args.quick else 15)
     print("\n## Targets (issue 3)")
     w64 = summary[64][0]["warm"]
     w128 = summary[128][0]["warm"]

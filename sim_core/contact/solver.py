@@ -93,7 +93,7 @@ DENSE_AUTO_MAX_CELLS_WARM = 324
 DENSE_MAX_CELLS = 6400
 #: Approach control, ``method="auto"``: when at most this many cells have gap < δ (the only cells that can
 #: touch), the problem is solved on exactly those cells by Kalker's active set with a compiled Cholesky
-#: ("subset"); measured crossover against "fft" on this machine (see ``_solve_subset``).
+#: ("subset"); crossover against "fft" measured by ``scripts/bench_contact.py`` (see ``_solve_subset``).
 SUBSET_AUTO_MAX_CELLS = 600
 #: ``method="subset"`` refuses more candidate cells than this.
 SUBSET_MAX_CELLS = 4000
@@ -405,8 +405,9 @@ def _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_it
     """Approach control on the candidate cells S = {h < δ} only (module docstring, "subset").
 
     Returns the result, or None when ``method="auto"`` should use another method (too many candidates, or
-    the active set hit its iteration limit). Cost on the crossing's two-patch problems (≈ 350 candidates in
-    windows of ≈ 2500 cells): ≈ 0.7 ms against ≈ 3.6 ms for the windowed fft solve, same solution.
+    the active set hit its iteration limit). ``scripts/bench_contact.py`` (subset section): a two-patch
+    problem with 116 candidates in a 2500-cell window 0.54 ms vs 2.1 ms for the windowed fft solve; compact
+    Hertz contacts break even up to ≈ 700 candidates and are 7× slower at 1100 (hence the 600 limit).
     """
     S = h < approach
     n = int(np.count_nonzero(S))
