@@ -273,9 +273,9 @@ def _extend(lo: int, hi: int, n: int) -> tuple[int, int]:
     return lo, hi
 
 
-def _window_for(gap: np.ndarray, threshold: float, pad: int) -> PotentialArea:
+def _window_for(gap: np.ndarray, threshold: float, pad: int, mask: np.ndarray | None = None) -> PotentialArea:
     ny, nx = gap.shape
-    mask = gap < threshold
+    mask = gap < threshold if mask is None else mask
     if not mask.any():
         iy, ix = np.unravel_index(int(np.argmin(gap)), gap.shape)
         r0 = r1 = iy
@@ -417,7 +417,7 @@ def _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_it
             raise ParameterError(f"method='subset' is limited to {SUBSET_MAX_CELLS} candidate cells (gap < "
                                  f"approach), got {n}; use method='fft'")  # fmt: skip
         return None
-    win = _window_for(h, approach, 0)  # quantised bounding box: memoised operators are reused
+    win = _window_for(h, approach, 0, S)  # quantised bounding box: memoised operators are reused
     op = influence_operator(win.shape[0], win.shape[1], dx, dy, materials)
     Sw = win.crop(S)
     ys, xs = np.nonzero(Sw)
