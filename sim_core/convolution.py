@@ -68,10 +68,9 @@ class ModalRailConvolution:
         xs = x0 - self.speed * self.dt * np.arange(n_hist, 0, -1)  # j = -n_hist … -1
         self.modal.check_positions("history positions (x_0 − v t)", xs)
         lam = self.modal.shapes_at(xs)  # (n_hist, m)
-        z = self._zr + 1j * self._zi
-        powers = z[None, :] ** np.arange(n_hist - 1, -1, -1)[:, None]  # z^(-1-j) for j = -n_hist..-1
-        q = q_static * (lam * powers).sum(axis=0)  # state at k = -1: Σ_{j<0} Q λ(x_j) z^(-1-j)
-        self._qr[:], self._qi[:] = q.real, q.imag
+        # state at k = -1: q = Σ_{j<0} Q λ(x_j) z^(-1-j), by the recursion the steps use (Horner's scheme)
+        _modal_history(np.ascontiguousarray(lam.real), np.ascontiguousarray(lam.imag), self._zr, self._zi,
+                       float(q_static), self._qr, self._qi)  # fmt: skip
 
     def displacement(self, x: float) -> float:
         """ξ_R at the current step from all earlier forces (advances the state by one step of decay)."""
@@ -113,6 +112,18 @@ def _modal_displacement(qr, qi, zr, zi, cr, ci, xn, wr, wi, tr, ti, x, lr, li): 
         pi = lre * b + lim * a
         acc += cr[n] * pr - ci[n] * pi
     return acc
+
+
+@numba.njit(cache=True, nogil=True)
+def _modal_history(lr, li, zr, zi, force, qr, qi):  # pragma: no cover - compiled
+    """q ← z·q + force·λ(x_j) over the history rows j (oldest first), from q = 0."""
+    for n in range(qr.size):
+        a = 0.0
+        b = 0.0
+        for j in range(lr.shape[0]):
+            a, b = a * zr[n] - b * zi[n] + force * lr[j, n], a * zi[n] + b * zr[n] + force * li[j, n]
+        qr[n] = a
+        qi[n] = b
 
 
 @numba.njit(cache=True, nogil=True)

@@ -44,6 +44,7 @@ from .convolution import GreenRailConvolution, ModalRailConvolution, WheelConvol
 from ._threads import single_threaded_blas
 from .fidelity import FIDELITY, Fidelity, resolve_fidelity
 from .geometry import (
+    ContactGap,
     ContactGeometry,
     CrossingParameters,
     GridSpec,
@@ -187,6 +188,9 @@ class Simulator:
         self._panels: dict[tuple, ModalTrack] = {}
         self._geometries: dict[tuple, ContactGeometry] = {}
         self._surfaces: dict[tuple, Any] = {}
+        # crossing parameters -> the nominal ParametricCrossing, whose design-independent tabulation every
+        # design's surface reuses (a few, ~36 MB each)
+        self._crossings: dict[str, ParametricCrossing] = BoundedCache(4)
         # (geometry key, gap key) -> ContactTable of a gap met on consecutive steps (bounded: RL runs are long)
         self.contact_tables: dict[tuple, Any] = BoundedCache(512)
         self.region_gaps: dict[tuple, dict] = {}
@@ -218,8 +222,10 @@ class Simulator:
         if gkey not in self._geometries:
             skey = gkey[1]
             if skey not in self._surfaces:
-                crossing = ParametricCrossing(scenario.crossing, wing_design=scenario.wing_design,
-                                              nose_design=scenario.nose_design)  # fmt: skip
+                ckey = skey[0]
+                if ckey not in self._crossings:
+                    self._crossings[ckey] = ParametricCrossing(scenario.crossing)
+                crossing = self._crossings[ckey].with_designs(scenario.wing_design, scenario.nose_design)
                 self._surfaces[skey] = crossing.surface()
             grid = GridSpec(dx=fid.cell_length, dy=fid.cell_width, max_approach=reach)
             wheel = wheel_profile(scenario.wheel, scenario.vehicle.nominal_radius)
@@ -277,7 +283,9 @@ class PassageState:
     rail: Any
     wheel: WheelConvolution
     z_ref: float | None = None
-    last_gap_key: Any = None
+    last_gap: tuple | None = None  # (ContactGap, its table key or None) of the previous step
+    # the last direct solve's contact area in wheel-following coordinates: (x0 − x_wheel, y0, dx, dy, mask)
+    last_contact: tuple | None = None
 
 
 @dataclass
@@ -359,8 +367,9 @@ def step(setup: PassageSetup, state: PassageState, *, keep_contact: bool = False
     entry = setup.region_gaps.get(region) if region else None
     if entry is None:
         cg = setup.geometry.gap(x)
-        gkey = (setup.geometry_key, gap_key(cg.gap, cg.dx, cg.dy, cg.labels))
+        gkey = None  # hashed only when a table may serve the step (_contact)
         if region:
+            gkey = table_key(cg, fid)
             setup.region_gaps[region] = (cg, gkey)
     else:
         cg, gkey = entry
@@ -390,7 +399,7 @@ def step(setup: PassageSetup, state: PassageState, *, keep_contact: bool = False
                                      "passage has left the range of a contact model (check the design/scenario)")
         geo = setup.simulator.geometry(sc, max_approach=reach)
         cg = geo.gap(x)
-        gkey = (setup.simulator.geometry_key(sc, reach), gap_key(cg.gap, cg.dx, cg.dy, cg.labels))
+        gkey = None
     Q, rail_forces, pmax, npatch, res = _contact(setup, state, cg, gkey, delta, R, keep_contact,
                                                  invariant=region != 0 and cg is entry_cg)  # fmt: skip
     t3 = _clock() if timers is not None else 0.0
@@ -411,6 +420,39 @@ def step(setup: PassageSetup, state: PassageState, *, keep_contact: bool = False
     )  # fmt: skip
 
 
+def _carried_contact(last: tuple | None, cg: ContactGap) -> np.ndarray | None:
+    """The last contact area (wheel-following coordinates) on this step's grid, nearest cell; None if none."""
+    if last is None:
+        return None
+    x0, y0, dx, dy, mask = last
+    if dx != cg.dx or dy != cg.dy:
+        return None
+    jx = np.rint((cg.x - cg.x_wheel - x0) / dx).astype(np.int64)
+    jy = np.rint((cg.y - y0) / dy).astype(np.int64)
+    okx = (jx >= 0) & (jx < mask.shape[1])
+    oky = (jy >= 0) & (jy < mask.shape[0])
+    guess = np.zeros(cg.gap.shape, dtype=bool)
+    guess[np.ix_(oky, okx)] = mask[np.ix_(jy[oky], jx[okx])]
+    return guess if guess.any() else None
+
+
+def _may_be_equal(a: ContactGap, b: ContactGap) -> bool:
+    """False when the two gaps certainly have different :func:`table_key` (cheap test before hashing): other
+    shape, cells, reach or labels, or values further apart than the key's rounding (1e-11 m) allows."""
+    if a is b:
+        return True
+    if a.gap.shape != b.gap.shape or a.dx != b.dx or a.dy != b.dy or a.max_approach != b.max_approach:
+        return False
+    return bool(np.max(np.abs(a.gap - b.gap)) <= 1.5e-11) and np.array_equal(a.labels, b.labels)
+
+
+def table_key(cg: ContactGap, fid: Fidelity) -> tuple:
+    """Key of the contact problem of a gap: everything a :class:`ContactTable` of it depends on (the gap's
+    values, cells and labels, the table's reach and tolerance) and nothing else, so that passages with other
+    designs, wheels or offsets share the tables of the gaps they have in common (e.g. on plain track)."""
+    return (float(cg.max_approach), float(fid.contact_tol), gap_key(cg.gap, cg.dx, cg.dy, cg.labels))
+
+
 def _contact(setup: PassageSetup, state: PassageState, cg, key, delta: float, R: float, keep_contact: bool,
              invariant: bool = False):  # fmt: skip
     """Kalker's solution for this step: from a table when the same gap was seen before, else a direct solve.
@@ -422,8 +464,17 @@ def _contact(setup: PassageSetup, state: PassageState, cg, key, delta: float, R:
     # (``invariant``) or when this step's gap equals the previous step's. Whether a table already exists
     # (from an earlier passage on the same Simulator) never changes which steps use one, so results do not
     # depend on what was simulated before.
-    use_table = invariant or key == state.last_gap_key
-    state.last_gap_key = key
+    last = state.last_gap
+    if invariant:
+        use_table = True
+    elif last is not None and _may_be_equal(last[0], cg):
+        if last[1] is None:
+            last = (last[0], table_key(last[0], fid))
+        key = key if key is not None else table_key(cg, fid)
+        use_table = key == last[1]
+    else:
+        use_table = False
+    state.last_gap = (cg, key)
     table = setup.tables.get(key) if use_table else None
     if table is None and use_table:
         table = ContactTable(cg.gap, cg.dx, cg.dy, cg.max_approach, labels=cg.labels, tol=min(fid.contact_tol, 1e-8))
@@ -434,9 +485,14 @@ def _contact(setup: PassageSetup, state: PassageState, cg, key, delta: float, R:
         return out["force"], forces, out["max_pressure"], out["n_patches"], None
     # No warm start: the grid moves with the wheel, and the previous pressure shifted onto the new grid was
     # measured to slow the solver down (12 vs 10 iterations from the solver's Hertzian cold start).
+    # The previous solve's contact area, carried with the wheel, starts the subset method's active set (fewer
+    # iterations; the subset solution is exact whatever the start, and other methods ignore the guess).
     res = solve_normal(cg.gap, cg.dx, cg.dy, approach=delta, series_compliance=R, tol=fid.contact_tol,
-                       origin=(float(cg.x[0]), float(cg.y[0])))  # fmt: skip
+                       origin=(float(cg.x[0]), float(cg.y[0])),
+                       initial_contact=_carried_contact(state.last_contact, cg))  # fmt: skip
     Q = res.force
+    state.last_contact = ((float(cg.x[0]) - cg.x_wheel, float(cg.y[0]), cg.dx, cg.dy, res.pressure > 0)
+                          if Q > 0 else None)  # fmt: skip
     rail_forces = {name: 0.0 for name in LABELS.values()}
     if Q > 0:
         dA = cg.dx * cg.dy

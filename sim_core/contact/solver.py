@@ -401,7 +401,8 @@ def _solve_dense(h, kernel, dA, a00, force, approach, p_init, max_iter, threshol
     )
 
 
-def _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_iter, tol, forced):
+def _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_iter, tol, forced,
+                  initial_contact=None):
     """Approach control on the candidate cells S = {h < δ} only (module docstring, "subset").
 
     Returns the result, or None when ``method="auto"`` should use another method (too many candidates, or
@@ -429,6 +430,8 @@ def _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_it
     C = None
     if p_warm is not None:
         C = np.ascontiguousarray(win.crop(p_warm)[Sw] > 0)
+    elif initial_contact is not None:
+        C = np.ascontiguousarray(win.crop(initial_contact)[Sw])
     if C is None or not C.any():
         C = hs < 0.5 * (approach + float(hs.min()))
     p, iters, status = _k.active_set(A, rhs, C, max_iter if max_iter is not None else 100)
@@ -667,7 +670,7 @@ def solve_normal(gap, dx: float, dy: float, *, force=None, approach=None,
                  materials: MaterialPair = STEEL_ON_STEEL, warm_start=None, tol: float = 1e-6,
                  max_iter: int | None = None, method: str = "auto", potential_area: str = "auto",
                  origin=(0.0, 0.0), pad: int = 2, single_precision_directions: bool = True,
-                 series_compliance: float = 0.0) -> NormalContactResult:
+                 series_compliance: float = 0.0, initial_contact=None) -> NormalContactResult:
     """Solve the normal contact problem (eqs. 10–13) for an arbitrary undeformed gap.
 
     Parameters
@@ -714,6 +717,11 @@ def solve_normal(gap, dx: float, dy: float, *, force=None, approach=None,
         the prescribed ``approach`` is the total δ = δ_contact + c·Q and is solved exactly (the influence
         operator becomes A + c·ΔxΔy·11ᵀ); with force control it only adds c·Q to the approach. The result's
         ``approach`` is δ_contact and ``series_displacement`` is c·Q.
+    initial_contact : (ny, nx) bool array, optional
+        A guess of the contact area for the subset method's active set (e.g. the previous time step's
+        contact area carried along with the wheel). It changes only how many active-set iterations are
+        needed — the subset solution is exact whatever the start — and is ignored by the other methods, so
+        a result never depends on it beyond rounding. (``warm_start``, if given, takes precedence.)
 
     Returns
     -------
@@ -739,22 +747,27 @@ def solve_normal(gap, dx: float, dy: float, *, force=None, approach=None,
     if not all(math.isfinite(v) for v in origin):
         raise ParameterError(f"origin must be finite, got {origin!r}")
     series_compliance = require_nonnegative("series_compliance [m/N]", series_compliance)
+    if initial_contact is not None:
+        initial_contact = np.asarray(initial_contact, dtype=bool)
+        if initial_contact.shape != h.shape:
+            raise ParameterError(f"initial_contact must have the gap's shape {h.shape}, got {initial_contact.shape}")
     dA = dx * dy
     if series_compliance > 0.0:
         res = _solve_normal(h, dx, dy, force, approach, materials, p_warm_src=warm_start, tol=tol, max_iter=max_iter,
                             method=method, potential_area=potential_area, origin=origin, pad=pad,
                             single_precision_directions=single_precision_directions,
-                            series=series_compliance * dA)  # fmt: skip
+                            series=series_compliance * dA, initial_contact=initial_contact)  # fmt: skip
         shift = series_compliance * res.force
         delta_c = res.approach - shift if approach is not None else res.approach
         return dataclasses.replace(res, approach=float(delta_c), series_displacement=float(shift))
     return _solve_normal(h, dx, dy, force, approach, materials, p_warm_src=warm_start, tol=tol, max_iter=max_iter,
                          method=method, potential_area=potential_area, origin=origin, pad=pad,
-                         single_precision_directions=single_precision_directions, series=0.0)
+                         single_precision_directions=single_precision_directions, series=0.0,
+                         initial_contact=initial_contact)
 
 
 def _solve_normal(h, dx, dy, force, approach, materials, *, p_warm_src, tol, max_iter, method, potential_area,
-                  origin, pad, single_precision_directions, series) -> NormalContactResult:
+                  origin, pad, single_precision_directions, series, initial_contact=None) -> NormalContactResult:
     ny, nx = h.shape
     dA = dx * dy
     estar = materials.combined_modulus
@@ -784,7 +797,7 @@ def _solve_normal(h, dx, dy, force, approach, materials, *, p_warm_src, tol, max
         raise ParameterError("method='subset' needs approach control (give approach=, not force=)")
     if approach is not None and method in ("auto", "subset") and potential_area == "auto":
         out = _solve_subset(h, dx, dy, approach, materials, p_warm, series, origin, max_iter, tol,
-                            forced=method == "subset")  # fmt: skip
+                            forced=method == "subset", initial_contact=initial_contact)  # fmt: skip
         if out is not None:
             return out
 

@@ -55,45 +55,89 @@ class ContactTable:
     """Q(δ) and friends for one gap, tabulated on ``n_nodes`` approaches up to ``max_approach`` [m].
 
     ``labels`` (same shape as the gap, ints) splits the force by rail; ``materials`` as in ``solve_normal``.
+
+    The nodes are fixed at construction (uniform in s = √(δ − δ_min)) but solved lazily, in order, as the
+    queries reach them: a plain-track passage only meets the lower part of the range (at 98 kN about a third
+    of the nodes below the 0.5 mm reach, and the cheapest — the upper ones have large contact areas). A query
+    uses only interpolation segments whose PCHIP coefficients are final (the segment's nodes and one node
+    beyond: PCHIP slopes are local), so a result never depends on how far the table was filled before — the
+    suite checks it against a table filled completely up front (``fill()``).
     """
 
     def __init__(self, gap: np.ndarray, dx: float, dy: float, max_approach: float, *, labels: np.ndarray | None = None,
                  n_nodes: int = 64, materials=STEEL_ON_STEEL, tol: float = 1e-8):  # fmt: skip
         self.max_approach = require_positive("max_approach [m]", max_approach)
         n_nodes = require_int("n_nodes", n_nodes, minimum=4)
-        g0 = float(np.min(gap))
+        self._gap = np.array(gap, dtype=float)
+        self._labels = None if labels is None else np.asarray(labels)
+        self._dx, self._dy, self._materials, self._tol = float(dx), float(dy), materials, float(tol)
+        g0 = float(np.min(self._gap))
         self.gap_min = g0
         s = np.linspace(0.0, np.sqrt(max(max_approach - g0, 1e-12)), n_nodes)
-        deltas = g0 + s**2
+        self._s = s
+        self.deltas = g0 + s**2
         lab_values = np.unique(labels) if labels is not None else np.array([], dtype=int)
         self.label_values = tuple(int(v) for v in lab_values)
-        Q = np.zeros(n_nodes)
-        pmax = np.zeros(n_nodes)
-        npatch = np.zeros(n_nodes)
-        per_label = np.zeros((len(self.label_values), n_nodes))
-        warm = None
-        dA = dx * dy
-        for i, d in enumerate(deltas):
-            if i == 0:
-                continue  # first contact: zero force
-            r = solve_normal(gap, dx, dy, approach=float(d), materials=materials, warm_start=warm, tol=tol)
-            warm = r if r.force > 0 else None
-            Q[i], pmax[i], npatch[i] = r.force, r.max_pressure, r.n_patches
-            for j, v in enumerate(self.label_values):
-                m = labels == v
-                per_label[j, i] = float(r.pressure[m].sum() * dA) if m.any() else 0.0
-        if np.any(np.diff(Q) < 0):
-            raise ParameterError("contact force is not monotone in the approach (tabulation failed)")
-        self.deltas, self.forces = deltas, Q
-        self._npatch = npatch
-        # Fields interpolated by monotone piecewise cubics (PCHIP) in s = √(δ − δ_min) on uniform nodes: Q, p_max,
-        # forces per label. (Q(δ) of a discretised patch has small kinks where cells enter contact, which limits
-        # any interpolant to ~1e-4 of Q; PCHIP does not overshoot there.)
-        fields = np.vstack([Q, pmax, per_label]) if per_label.size else np.vstack([Q, pmax])
+        self._Q = np.zeros(n_nodes)
+        self._pmax = np.zeros(n_nodes)
+        self._npatch = np.zeros(n_nodes)
+        self._per_label = np.zeros((len(self.label_values), n_nodes))
+        self._warm = None
+        self._n_done = 1  # node 0 is first contact: zero force
         self._h = float(s[1] - s[0])
         self._s_max = float(s[-1])
-        self._coef = np.ascontiguousarray(np.stack([PchipInterpolator(s, f).c for f in fields]))  # (nf, 4, n-1)
-        self._out = np.empty(fields.shape[0])
+        self._out = np.empty(2 + len(self.label_values))
+        self._coef = None
+        self._n_valid = 0  # segments [0, n_valid) have final coefficients
+        self._ensure_node(min(8, n_nodes - 1))
+
+    @property
+    def forces(self) -> np.ndarray:
+        """Forces [N] at the nodes solved so far (``deltas[:len(forces)]``)."""
+        return self._Q[: self._n_done]
+
+    @property
+    def nodes_solved(self) -> int:
+        return self._n_done
+
+    def fill(self) -> "ContactTable":
+        """Solve every node now (as a table built up front)."""
+        self._ensure_node(self._s.size - 1)
+        return self
+
+    def _ensure_node(self, j: int) -> None:
+        """Solve the nodes up to ``j`` (in chunks of 8, always in the same order and with the same warm starts)."""
+        n = self._s.size
+        j = min(int(j), n - 1)
+        if j < self._n_done:
+            return
+        j = min(max(j, self._n_done + 7), n - 1)
+        dA = self._dx * self._dy
+        for i in range(self._n_done, j + 1):
+            r = solve_normal(self._gap, self._dx, self._dy, approach=float(self.deltas[i]), materials=self._materials,
+                             warm_start=self._warm, tol=self._tol)  # fmt: skip
+            self._warm = r if r.force > 0 else None
+            self._Q[i], self._pmax[i], self._npatch[i] = r.force, r.max_pressure, r.n_patches
+            for k, v in enumerate(self.label_values):
+                m = self._labels == v
+                self._per_label[k, i] = float(r.pressure[m].sum() * dA) if m.any() else 0.0
+            if self._Q[i] < self._Q[i - 1]:
+                raise ParameterError("contact force is not monotone in the approach (tabulation failed)")
+        self._n_done = j + 1
+        # Fields interpolated by monotone piecewise cubics (PCHIP) in s on uniform nodes: Q, p_max, forces per
+        # label. (Q(δ) of a discretised patch has small kinks where cells enter contact, which limits any
+        # interpolant to ~1e-4 of Q; PCHIP does not overshoot there.) With m solved nodes the slopes at nodes
+        # 0 … m−2 are final, hence segments 0 … m−3 (all of them once the table is full).
+        m = self._n_done
+        fields = np.vstack([self._Q[:m], self._pmax[:m], self._per_label[:, :m]])
+        self._coef = np.ascontiguousarray(np.stack([PchipInterpolator(self._s[:m], f).c for f in fields]))
+        self._n_valid = n - 1 if m == n else m - 2
+
+    def _ensure_s(self, s: float) -> None:
+        """Make the segment holding s (and the node rounded to, for the patch count) final."""
+        seg = min(int(s / self._h), self._s.size - 2)
+        while seg >= self._n_valid and self._n_done < self._s.size:
+            self._ensure_node(seg + 2)
 
     def _s_of(self, delta_c: float) -> float:
         return float(np.sqrt(max(delta_c - self.gap_min, 0.0)))
@@ -104,17 +148,24 @@ class ContactTable:
             return 0.0
         if delta_c > self.max_approach * (1 + 1e-12):
             raise ParameterError(f"approach {delta_c:.6g} m beyond the table's max_approach {self.max_approach:.6g} m")
-        _pp_eval(self._coef, self._h, self._s_of(delta_c), self._out)
+        s = self._s_of(delta_c)
+        self._ensure_s(s)
+        _pp_eval(self._coef, self._h, s, self._out)
         return float(self._out[0])
 
     def approach_for_force(self, force: float, series_compliance: float = 0.0) -> float:
         """Total approach δ_total [m] at which the table gives ``force`` [N] (inverse of :meth:`solve`)."""
         if force <= 0.0:
             return self.gap_min
-        if force > self.forces[-1]:
-            raise ParameterError(f"force {force:.6g} N is beyond the table's range (max {self.forces[-1]:.6g} N)")
-        lo, hi = 0.0, self._s_max
-        for _ in range(100):  # bisection in s on the monotone interpolant
+        j = int(np.searchsorted(self.forces, force))  # first solved node with Q >= force
+        while j >= self._n_done and self._n_done < self._s.size:
+            self._ensure_node(self._n_done)
+            j = int(np.searchsorted(self.forces, force))
+        if j >= self._s.size:
+            raise ParameterError(f"force {force:.6g} N is beyond the table's range (max {self._Q[-1]:.6g} N)")
+        self._ensure_s(float(self._s[j]))
+        lo, hi = float(self._s[j - 1]), float(self._s[j])
+        for _ in range(100):  # bisection in s on the monotone interpolant, inside the node interval
             mid = 0.5 * (lo + hi)
             _pp_eval(self._coef, self._h, mid, self._out)
             if self._out[0] < force:
@@ -125,11 +176,20 @@ class ContactTable:
         return d + series_compliance * force
 
     def solve(self, delta_total: float, series_compliance: float = 0.0) -> dict:
-        """Solve δ_total = δ_c + c·Q(δ_c); returns force, contact approach, per-label forces, p_max, patches."""
+        """Solve δ_total = δ_c + c·Q(δ_c); returns force, contact approach, per-label forces, p_max, patches.
+
+        With c ≥ 0 the root lies at or below the rigid approach δ_total, so the Newton search is bracketed by
+        s ∈ [0, min(s(δ_total), s_max)] and only the table up to there is needed.
+        """
         c = float(series_compliance)
         if delta_total <= self.gap_min:
             return self._result(self.gap_min, 0.0, 0.0)
-        d = _solve_series(self._coef, self._h, self._s_max, self.gap_min, float(delta_total), c, self._out)
+        s_hi = self._s_of(delta_total)
+        if s_hi >= self._s_max or c < 0:
+            self.fill()
+            s_hi = self._s_max
+        self._ensure_s(s_hi)
+        d = _solve_series(self._coef, self._h, s_hi, self.gap_min, float(delta_total), c, self._out)
         if not np.isfinite(d):
             raise ParameterError(
                 f"total approach {delta_total:.6g} m needs a contact approach beyond the table's max_approach "

@@ -191,7 +191,8 @@ class ParametricCrossing:
     """
 
     def __init__(self, params: CrossingParameters | None = None, *, wing_design: HeightDesign | None = None,
-                 nose_design: HeightDesign | None = None, lattice_step: float = LATTICE_STEP):  # fmt: skip
+                 nose_design: HeightDesign | None = None, lattice_step: float = LATTICE_STEP,
+                 _layers: dict | None = None):  # fmt: skip
         self.params = params or CrossingParameters()
         if wing_design is not None and wing_design.name != "wing":
             raise ParameterError(f"wing_design must be a 'wing' HeightDesign, got {wing_design.name!r}")
@@ -205,12 +206,16 @@ class ParametricCrossing:
         self.station_x = p.x_tcp + p.stations_from + p.station_spacing * np.arange(n)
         self._desc = [self._describe(float(x)) for x in self.station_x]
         self._surface = None
+        # row_step -> _Layers: the design-independent part of the tabulation, shared with with_designs()
+        self._layers = {} if _layers is None else _layers
 
     def with_designs(
         self, wing_design: HeightDesign | None = None, nose_design: HeightDesign | None = None
     ) -> "ParametricCrossing":
+        """The same crossing with other design levers (shares the design-independent tabulation)."""
         return ParametricCrossing(self.params, wing_design=wing_design, nose_design=nose_design,
-                                  lattice_step=float(self.lattice[1] - self.lattice[0]))  # fmt: skip
+                                  lattice_step=float(self.lattice[1] - self.lattice[0]),
+                                  _layers=self._layers)  # fmt: skip
 
     # -- description at a station --
     def wing_height_correction(self, x) -> np.ndarray:
@@ -319,24 +324,57 @@ class ParametricCrossing:
             profs.append(StationProfile(self.lattice, z, lab, source=f"x={dsc.x:.3f}"))
         return StationSet(self.station_x, tuple(profs), "60E1-760-1:15 parametric", self.params.floor_z)
 
+    def _rows(self, row_step: float) -> np.ndarray:
+        xs = self.station_x
+        sub = max(1, int(math.ceil((xs[1] - xs[0]) / row_step - 1e-9)))
+        return np.concatenate(
+            [(xs[:-1, None] + (xs[1:] - xs[:-1])[:, None] * (np.arange(sub)[None, :] / sub)).ravel(), xs[-1:]]
+        )
+
+    def _layers_for(self, row_step: float) -> "_Layers":
+        """The design-independent layers of the tabulated surface (computed once per row step)."""
+        if row_step not in self._layers:
+            self._layers[row_step] = _Layers.build(self, self._rows(row_step))
+        return self._layers[row_step]
+
     def surface(self, row_step: float = 0.005) -> RailSurface:
-        """Tabulated rail surface (rows every ``row_step`` m, stations included exactly)."""
+        """Tabulated rail surface (rows every ``row_step`` m, stations included exactly).
+
+        Every row is the cross-section :meth:`profile` gives at its ``x`` (the suite checks this row by row).
+        The rail heads' shapes and positions do not depend on the design levers, which only add a height to
+        the wing rail and the nose; they are tabulated once per crossing (:class:`_Layers`, shared by
+        :meth:`with_designs`) and each design adds its row-wise height corrections.
+        """
         if self._surface is not None and self._surface.meta.get("row_step") == row_step:
             return self._surface
         require_in_range("row_step", row_step, 1e-4, 0.05, unit="m")
-        xs = self.station_x
-        sub = max(1, int(math.ceil((xs[1] - xs[0]) / row_step - 1e-9)))
-        rows = np.concatenate(
-            [(xs[:-1, None] + (xs[1:] - xs[:-1])[:, None] * (np.arange(sub)[None, :] / sub)).ravel(), xs[-1:]]
-        )
-        z = np.empty((rows.size, self.lattice.size))
-        lab = np.empty((rows.size, self.lattice.size), np.int8)
-        for i, x in enumerate(rows):
-            _, z[i], lab[i] = self.profile(float(x))
+        lay = self._layers_for(row_step)
+        dz_wing = lay.blend(np.array([d.dz_wing for d in self._desc]))
+        dz_nose = lay.blend(np.array([d.dz_nose for d in self._desc]), nose=True)
+        fz = self.params.floor_z
+        z = np.full(lay.wing.shape, fz)
+        lab = np.zeros(lay.wing.shape, np.int8)
+
+        def put(zz, label):
+            better = zz > z
+            z[better] = zz[better]
+            lab[better] = np.broadcast_to(label, z.shape)[better]
+
+        put(lay.wing + dz_wing[:, None], lay.lab_wing[:, None])
+        put(lay.gauge, np.int8(RailLabel.GAUGE_WING))
+        shown = lay.vis > 0.0
+        if shown.any():
+            zn = np.full(lay.wing.shape, -np.inf)
+            zn[shown] = lay.nose[shown] + dz_nose[shown, None]
+            part = shown & (lay.vis < 1.0)
+            zn[part] = fz + lay.vis[part, None] * (np.maximum(zn[part], fz) - fz)
+            put(zn, lay.lab_nose[:, None])
+        z = np.maximum(z, fz)
+        lab[z <= fz + 1e-12] = int(RailLabel.NONE)
         meta = {"kind": "parametric 60E1-760-1:15", "row_step": row_step, "params": self.params.to_config(),
                 "wing_design": None if self.wing_design is None else self.wing_design.to_config(),
                 "nose_design": None if self.nose_design is None else self.nose_design.to_config()}  # fmt: skip
-        self._surface = RailSurface(rows, self.lattice, z, lab, name="60E1-760-1:15 parametric",
+        self._surface = RailSurface(lay.rows, self.lattice, z, lab, name="60E1-760-1:15 parametric",
                                     floor_z=self.params.floor_z, meta=meta)  # fmt: skip
         return self._surface
 
@@ -346,3 +384,71 @@ class ParametricCrossing:
             "wing_design": None if self.wing_design is None else self.wing_design.to_config(),
             "nose_design": None if self.nose_design is None else self.nose_design.to_config(),
         }
+
+
+@dataclass(frozen=True)
+class _Layers:
+    """Design-independent layers of a tabulated crossing surface on rows ``rows`` [m] × the lattice.
+
+    wing / gauge / nose [m] (n_rows, n_y): the wing rail's 60E1 head at its blended position (without any
+    height correction), the gauge-side wing rail, and the full-height nose section (without its top drop or
+    design); vis (n_rows,): nose visibility (0 no nose, 1 full, between: the tip rising from the floor);
+    lab_wing / lab_nose (n_rows,): labels. k (n_rows,) / t (n_rows,): the station interval and blend
+    parameter of each row, source (n_rows,): how the nose height is blended (2 both stations, 0 only the
+    first, 1 only the second, −1 none), as :meth:`ParametricCrossing._blend` does.
+    """
+
+    rows: np.ndarray
+    k: np.ndarray
+    t: np.ndarray
+    source: np.ndarray
+    wing: np.ndarray
+    gauge: np.ndarray
+    nose: np.ndarray
+    vis: np.ndarray
+    lab_wing: np.ndarray
+    lab_nose: np.ndarray
+
+    @classmethod
+    def build(cls, crossing: "ParametricCrossing", rows: np.ndarray) -> "_Layers":
+        xs, desc, y = crossing.station_x, crossing._desc, crossing.lattice
+        fz = crossing.params.floor_z
+        n, ny = rows.size, y.size
+        k = np.zeros(n, np.int64)
+        t = np.zeros(n)
+        source = np.full(n, -1, np.int8)
+        wing, gauge = np.empty((n, ny)), np.empty((n, ny))
+        nose = np.full((n, ny), -np.inf)
+        vis = np.zeros(n)
+        lab_wing, lab_nose = np.zeros(n, np.int8), np.zeros(n, np.int8)
+        for i, x in enumerate(rows):
+            x = float(x)
+            if x <= xs[0]:  # constant beyond the ends: the end station, blended as (1 − 0)·a + 0·b
+                kk, t_i, dsc, vis_i, src = 0, 0.0, desc[0], 1.0, 0
+            elif x >= xs[-1]:
+                kk, t_i, dsc, vis_i, src = len(desc) - 2, 1.0, desc[-1], 1.0, 1
+            else:
+                kk = int(np.searchsorted(xs, x, side="right")) - 1
+                t_i = (x - xs[kk]) / (xs[kk + 1] - xs[kk])
+                a, b = desc[kk], desc[kk + 1]
+                dsc, vis_i = ParametricCrossing._blend(a, b, t_i)
+                src = 2 if (a.nose and b.nose) else (0 if a.nose else 1)
+            if not dsc.nose:
+                src = -1
+            k[i], t[i] = kk, t_i
+            source[i] = src
+            wing[i] = h60e1(y - dsc.c_wing, fz)
+            gauge[i] = h60e1(y - dsc.c_gauge_wing, fz)
+            lab_wing[i], lab_nose[i] = dsc.lab_wing, dsc.lab_nose
+            if dsc.nose and vis_i > 0.0:
+                nose[i] = nose_section(y, dsc.nose_width, crossing.params.nose_ridge_radius, fz)
+                vis[i] = vis_i
+        return cls(rows, k, t, source, wing, gauge, nose, vis, lab_wing, lab_nose)
+
+    def blend(self, station_values: np.ndarray, nose: bool = False) -> np.ndarray:
+        """Row values of a station quantity, blended as :meth:`ParametricCrossing._blend` does."""
+        a, b = station_values[self.k], station_values[np.minimum(self.k + 1, station_values.size - 1)]
+        out = (1 - self.t) * a + self.t * b
+        if nose:
+            out = np.where(self.source == 0, a, np.where(self.source == 1, b, out))
+        return out

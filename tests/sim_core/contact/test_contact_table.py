@@ -54,6 +54,31 @@ def test_series_compliance_on_the_table_is_exact_on_the_interpolant():
         t.solve(0.5e-3)
 
 
+def test_lazy_filling_never_changes_a_result():
+    """Nodes are solved only as queries reach them; every answer must equal that of a table filled up front,
+    whatever was asked before (so passages do not depend on what a shared table saw earlier)."""
+    g, dx, dy, lab = _gap(two=True)
+    full = ContactTable(g, dx, dy, 0.3e-3, labels=lab).fill()
+    lazy = ContactTable(g, dx, dy, 0.3e-3, labels=lab)
+    assert lazy.nodes_solved < 20  # nothing beyond the first chunk before a query needs it
+    rng = np.random.default_rng(3)
+    queries = np.concatenate([np.linspace(0.01e-3, 0.08e-3, 5), rng.uniform(-0.01e-3, 0.25e-3, 20)])
+    c = 0.3e-9
+    for i, total in enumerate(queries):
+        for comp in (0.0, c):
+            a, b = lazy.solve(total, comp), full.solve(total, comp)
+            assert a == b
+        if i == 4:  # low approaches only: the upper (expensive) nodes are not solved
+            assert lazy.nodes_solved < 45
+        assert lazy.force(max(total, 0.0)) == full.force(max(total, 0.0))
+    for F in (1e3, 5e4, 98.1e3, 2e5):
+        assert lazy.approach_for_force(F, c) == full.approach_for_force(F, c)
+        d = full.approach_for_force(F)
+        assert full.force(d) == pytest.approx(F, rel=1e-12)
+    with pytest.raises(ParameterError, match="beyond the table's range"):
+        ContactTable(g, dx, dy, 0.3e-3, labels=lab).approach_for_force(1e9)
+
+
 def test_gap_key_and_bounded_cache():
     g, dx, dy, lab = _gap()
     assert gap_key(g, dx, dy, lab) == gap_key(g.copy(), dx, dy, lab.copy())

@@ -178,6 +178,29 @@ def test_crossing_surface_exact_at_stations_linear_between(crossing, crossing_su
         assert _crossing_y(y[w], z[w], -0.0143, -1) == pytest.approx((1 - t) * g[0] + t * g[1], abs=1e-8)
 
 
+@pytest.mark.parametrize("params", [CrossingParameters(),
+                                    CrossingParameters(wing_rise=0.002, nose_tip_width=0.011, stations_from=-1.03)])
+def test_tabulated_surface_rows_are_the_profiles_with_any_design(params):
+    """surface() tabulates the design-independent rail heads once and adds each design's heights: every row
+    must still be bit-identical to profile(x) — for the nominal crossing and for wing and nose designs on a
+    crossing derived by with_designs (which shares the cached layers)."""
+    base = ParametricCrossing(params)
+    rng = np.random.default_rng(7)
+    designs = [(None, None),
+               (HeightDesign.from_unit(rng.uniform(-1, 1, 6), 46.4, 47.8, max_offset=0.003), None),
+               (HeightDesign.from_unit(rng.uniform(-1, 1, 5), 46.6, 47.6, max_offset=0.002),
+                HeightDesign(tuple(rng.uniform(-1e-3, 1e-3, 4)), 47.25, 48.0, name="nose"))]  # fmt: skip
+    for wing, nose in designs:
+        c = base.with_designs(wing, nose)
+        s = c.surface()
+        assert c._layers is base._layers  # one tabulation of the rail heads per crossing
+        rows = range(0, s.x_rows.size, 3)
+        for i in rows:
+            _, z, lab = c.profile(float(s.x_rows[i]))
+            assert np.array_equal(s.z[i], z) and np.array_equal(s.labels[i], lab), (i, s.x_rows[i])
+    assert len(base._layers) == 1
+
+
 def test_design_lever_raises_the_wing_rail(crossing):
     d = wing_design([0.001, 0.002, 0.002, 0.001], crossing.params.x_tcp)
     c2 = crossing.with_designs(wing_design=d)
