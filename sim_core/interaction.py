@@ -421,18 +421,23 @@ def step(setup: PassageSetup, state: PassageState, *, keep_contact: bool = False
 
 
 def _carried_contact(last: tuple | None, cg: ContactGap) -> np.ndarray | None:
-    """The last contact area (wheel-following coordinates) on this step's grid, nearest cell; None if none."""
+    """The last contact area (wheel-following coordinates) on this step's grid, nearest cell; None if none.
+
+    Both grids are lattices of the same cells, so the map is a shift by a whole number of cells."""
     if last is None:
         return None
     x0, y0, dx, dy, mask = last
     if dx != cg.dx or dy != cg.dy:
         return None
-    jx = np.rint((cg.x - cg.x_wheel - x0) / dx).astype(np.int64)
-    jy = np.rint((cg.y - y0) / dy).astype(np.int64)
-    okx = (jx >= 0) & (jx < mask.shape[1])
-    oky = (jy >= 0) & (jy < mask.shape[0])
-    guess = np.zeros(cg.gap.shape, dtype=bool)
-    guess[np.ix_(oky, okx)] = mask[np.ix_(jy[oky], jx[okx])]
+    ox = int(np.rint((float(cg.x[0]) - cg.x_wheel - x0) / dx))  # this grid's column 0 is the last grid's ox
+    oy = int(np.rint((float(cg.y[0]) - y0) / dy))
+    ny, nx = cg.gap.shape
+    guess = np.zeros((ny, nx), dtype=bool)
+    r0, r1 = max(0, -oy), min(ny, mask.shape[0] - oy)
+    c0, c1 = max(0, -ox), min(nx, mask.shape[1] - ox)
+    if r1 <= r0 or c1 <= c0:
+        return None
+    guess[r0:r1, c0:c1] = mask[r0 + oy:r1 + oy, c0 + ox:c1 + ox]
     return guess if guess.any() else None
 
 

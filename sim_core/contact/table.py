@@ -14,6 +14,7 @@ handled exactly on the interpolant: δ_total = δ_c + c·Q(δ_c) is solved for �
 from __future__ import annotations
 
 import hashlib
+import math
 
 import numba
 import numpy as np
@@ -89,6 +90,7 @@ class ContactTable:
         self._out = np.empty(2 + len(self.label_values))
         self._coef = None
         self._n_valid = 0  # segments [0, n_valid) have final coefficients
+        self._s_valid = -math.inf
         self._ensure_node(min(8, n_nodes - 1))
 
     @property
@@ -132,9 +134,13 @@ class ContactTable:
         fields = np.vstack([self._Q[:m], self._pmax[:m], self._per_label[:, :m]])
         self._coef = np.ascontiguousarray(np.stack([PchipInterpolator(self._s[:m], f).c for f in fields]))
         self._n_valid = n - 1 if m == n else m - 2
+        # queries below this s fall in final segments (int(s / h) < n_valid); inf once the table is full
+        self._s_valid = math.inf if m == n else (self._n_valid - 1) * self._h
 
     def _ensure_s(self, s: float) -> None:
         """Make the segment holding s (and the node rounded to, for the patch count) final."""
+        if s < self._s_valid:
+            return
         seg = min(int(s / self._h), self._s.size - 2)
         while seg >= self._n_valid and self._n_done < self._s.size:
             self._ensure_node(seg + 2)

@@ -79,3 +79,22 @@ def test_subset_bad_use():
         solve_normal(g, 0.5e-3, 0.5e-3, force=1e3, method="subset")
     with pytest.raises(ParameterError, match="limited to"):
         solve_normal(np.zeros((80, 80)), 0.5e-3, 0.5e-3, approach=1e-6, method="subset")
+
+
+def test_an_initial_contact_guess_changes_iterations_never_the_solution():
+    """``initial_contact`` (the passage passes the last step's contact area) only starts the active set."""
+    n, d = 40, 0.5e-3
+    g = _two_patch_gap(n, d, 1)
+    delta = float(g.min()) + 12e-6
+    ref = solve_normal(g, d, d, approach=delta, method="subset", series_compliance=0.2e-9)
+    rng = np.random.default_rng(0)
+    exact = ref.pressure > 0
+    shifted = np.roll(exact, (1, 2), axis=(0, 1))
+    for guess in (exact, shifted, rng.random(g.shape) < 0.3, np.ones(g.shape, bool)):
+        r = solve_normal(g, d, d, approach=delta, method="subset", series_compliance=0.2e-9, initial_contact=guess)
+        assert np.abs(r.pressure - ref.pressure).max() <= 1e-12 * ref.max_pressure
+        assert np.array_equal(r.contact, ref.contact)
+    assert solve_normal(g, d, d, approach=delta, method="subset", series_compliance=0.2e-9,
+                        initial_contact=exact).iterations == 1 < ref.iterations  # fmt: skip
+    with pytest.raises(ParameterError, match="initial_contact must have the gap's shape"):
+        solve_normal(g, d, d, approach=delta, initial_contact=exact[:-1])
