@@ -54,3 +54,12 @@ def test_convergence_and_bench_simulate_quick(tmp_path):
              tmp_path)  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert json.loads((tmp_path / "b.json").read_text())["fast"]["n_steps"] > 100
+
+
+@pytest.mark.slow
+def test_bench_contact_quick(tmp_path):
+    """scripts/bench_contact.py --quick (≈ 30 s) runs every section and prints its target lines."""
+    r = _run([str(REPO / "scripts" / "bench_contact.py"), "--quick"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "## Targets (issue 3)" in r.stdout
+    assert r.stdout.count("warm 64x64") >= 1 and "subset" in r.stdout
