@@ -207,9 +207,11 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     keep = upper | real
     s = s[keep]
     psi = X[:N, keep].astype(complex) / omega[:, None]  # u = Ω⁻¹ x_top
+    # a_n = ψᵀ (C_r + 2 s I) ψ (eq. 5) without the O(N³) product C_r ψ: the second block row of S x = s x reads
+    # −Ω² ψ − s C_r ψ = s² ψ, so s ψᵀ C_r ψ = −ψᵀ (Ω² + s²) ψ and a_n = (s² ψᵀψ − ψᵀ Ω² ψ) / s (s ≠ 0: Ω > 0).
     alpha = np.einsum("in,in->n", psi, psi)
-    beta = np.einsum("in,in->n", psi, C_r @ psi)
-    a = beta + 2.0 * s * alpha  # a_n = ψᵀ (C_r + 2 s I) ψ
+    kappa = np.einsum("in,in->n", psi, (omega**2)[:, None] * psi)
+    a = (s * s * alpha - kappa) / s
     weight = np.where(real[keep], 1.0, 2.0)
     order = np.argsort(np.abs(s))
     return ComplexModes(s=s[order], psi=psi[:, order], a=a[order], weight=weight[order])

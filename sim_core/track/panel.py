@@ -301,7 +301,7 @@ class CrossingPanel(ModalTrack):
         cm = complex_modes(red.omega, red.C_reduced)
         # Quasi-static residual R = K⁻¹ − V Ω⁻² Vᵀ on the running-rail DOFs.
         R = red.Kinv_rail - (red.V_rail / red.omega**2) @ red.V_rail.T
-        shapes = red.V_rail @ cm.psi
+        shapes = red.V_rail @ cm.psi.real + 1j * (red.V_rail @ cm.psi.imag)  # two real GEMMs, not one complex
         kind = "pad re-analysis" if self._basis is not None else "modal analysis"
         desc = (f"CrossingPanel ({kind}): {self.fe.n_dof} DOF, {red.omega.size} modes <= "
                 f"{self.modal_settings.cutoff_frequency:g} Hz")  # fmt: skip
@@ -372,6 +372,19 @@ class _Reduced:
     Y: np.ndarray | None
 
 
+def _transpose_times(B, X: np.ndarray) -> np.ndarray:
+    """Bᵀ X for a sparse B with few non-zeros per column and a tall dense X, by row gathers of X.
+
+    (scipy's sparse-times-dense product copies all of X first: 60 ms for the 6550 × 871 basis instead of 2 ms.)
+    """
+    B = B.tocsc()
+    out = np.empty((B.shape[1], X.shape[1]))
+    for j in range(B.shape[1]):
+        lo, hi = B.indptr[j], B.indptr[j + 1]
+        out[j] = B.data[lo:hi] @ X[B.indices[lo:hi]]
+    return out
+
+
 def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduced:
     """Reduced model of a panel whose pads differ from ``basis``, without a new sparse eigen-solution.
 
@@ -418,7 +431,7 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     Cr[:N, :N] = C0r
     Cr[:N, N:] = V0.T @ CS
     Cr[N:, N:] = S.T @ CS
-    BT = np.concatenate([B.T @ V0, B.T @ S], axis=1)  # (p, N + q)
+    BT = np.concatenate([_transpose_times(B, V0), B.T @ S], axis=1)  # (p, N + q)
     Kr[N:, :N] = Kr[:N, N:].T
     Cr[N:, :N] = Cr[:N, N:].T
     Kr += BT.T @ (dk[:, None] * BT)
