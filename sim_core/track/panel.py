@@ -392,7 +392,7 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     S = K₀⁻¹ B_P of the changed pads P (B_P: their relative-displacement vectors), M-orthonormalised. With
     K = K₀ + B_P ΔK B_Pᵀ the subspace contains the exact static response to any change of those pads
     (Woodbury identity). The reduced matrices are assembled blockwise from quantities of the basis
-    (Vᵀ₀K₀V₀ = Ω₀², Vᵀ₀C₀V₀ = C_r0), and the exact static flexibility on the rail follows from Woodbury:
+    (Vᵀ₀K₀V₀ = Ω₀², Vᵀ₀C₀V₀ = C_r0, Vᵀ₀K₀S = Ω₀² Vᵀ₀MS = 0), and the exact static flexibility on the rail follows from Woodbury:
     K⁻¹ = K₀⁻¹ − S (ΔK⁻¹ + B_Pᵀ S)⁻¹ Sᵀ.
     """
     omega0, V0 = basis._basis_modes()
@@ -414,9 +414,12 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     B = fe.pad_incidence[:, changed]
     M, K0, C0 = bfe.M, bfe.stiffness(), bfe.damping()
     S_raw = basis._lu().solve(B.toarray())
-    S = S_raw.copy()
-    for _ in range(2):  # M-orthogonal to the basis modes (twice: classical Gram–Schmidt re-orthogonalisation)
-        S -= V0 @ (V0.T @ (M @ S))
+    BV0 = _transpose_times(B, V0)  # B_Pᵀ V₀ (p, N)
+    # M-orthogonal to the basis modes by classical Gram–Schmidt with re-orthogonalisation. The first pass needs
+    # no product with V₀ᵀ M: K₀ V₀ = M V₀ Ω₀² gives V₀ᵀ M K₀⁻¹ B_P = Ω₀⁻² V₀ᵀ B_P (agrees with the explicit
+    # product to ~1e-12; the second, explicit pass removes any remainder).
+    S = S_raw - V0 @ (BV0.T / (omega0**2)[:, None])
+    S -= V0 @ (V0.T @ (M @ S))
     G = S.T @ (M @ S)
     g, Q = sla.eigh(0.5 * (G + G.T))
     keep = g > 1e-12 * g.max()
@@ -426,13 +429,12 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     Kr = np.zeros((N + q, N + q))
     Cr = np.zeros((N + q, N + q))
     Kr[:N, :N] = np.diag(omega0**2)
-    Kr[:N, N:] = V0.T @ KS
+    # Kr[:N, N:] = V₀ᵀ K₀ S = Ω₀² V₀ᵀ M S = 0: S is M-orthogonal to the modes (explicitly ~1e-13 relative)
     Kr[N:, N:] = S.T @ KS
     Cr[:N, :N] = C0r
     Cr[:N, N:] = V0.T @ CS
     Cr[N:, N:] = S.T @ CS
-    BT = np.concatenate([_transpose_times(B, V0), B.T @ S], axis=1)  # (p, N + q)
-    Kr[N:, :N] = Kr[:N, N:].T
+    BT = np.concatenate([BV0, B.T @ S], axis=1)  # (p, N + q)
     Cr[N:, :N] = Cr[:N, N:].T
     Kr += BT.T @ (dk[:, None] * BT)
     Cr += BT.T @ (dc[:, None] * BT)
