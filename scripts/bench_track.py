@@ -4,11 +4,15 @@ the same run.
     python scripts/bench_track.py               # default panel, one thread (the numbers in BENCHMARKS.md)
     python scripts/bench_track.py --threads 2   # both cores
     python scripts/bench_track.py --quick       # small panel, for the smoke test
+    python scripts/bench_track.py --max-frequency 750   # the Gym env's track model (fidelity "default")
 
 Measured: cold modal analysis (FE → undamped modes → complex modes → residual) + the 1000-position Green's
 function set of a 0.72 s passage at 100 km/h (37.2–57.2 m, 0.1 s long, dt = 1e-4 s); one pad-stiffness
 re-analysis + its Green's functions, against a full re-analysis (baseline); cached reload against the cold
-computation; the compiled Green's-function kernel against the plain-numpy reference (baseline, timed on a
+computation; the stage split of the re-analysis (Ritz reduction incl. its dense eigh, complex modes incl. the
+dense 2N × 2N geev, Green's functions, rest = residual, rail shapes, FE assembly and cache I/O), also for a
+re-analysis of all pad zones scaled alike (what the Gym env does for a pad-stiffness action, modal data only);
+the compiled Green's-function kernel against the plain-numpy reference (baseline, timed on a
 subset and scaled); peak resident memory. Targets: ≤ 60 s, ≤ 4 GB; ≤ 5 s; ≤ 1 s.
 """
 
@@ -30,6 +34,7 @@ class BenchConfig:
     repeats: int = 3
     quick: bool = False
     out: str | None = None
+    max_frequency: float = 500.0
 
 
 def _parse() -> BenchConfig:
@@ -38,10 +43,84 @@ def _parse() -> BenchConfig:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default=None, help="write the results as JSON here")
+    ap.add_argument("--max-frequency", type=float, default=500.0, help="ModalSettings.max_frequency [Hz] (default 500)")
     a = ap.parse_args()
     if a.threads < 1 or a.repeats < 1:
         ap.error("--threads and --repeats must be >= 1")
-    return BenchConfig(a.threads, a.repeats, a.quick, a.out)
+    if not 50.0 <= a.max_frequency <= 5000.0:
+        ap.error("--max-frequency must be in [50, 5000] Hz")
+    return BenchConfig(a.threads, a.repeats, a.quick, a.out, a.max_frequency)
+
+
+class _StageTimer:
+    """Wall time spent in named functions of the track modules, by wrapping them while active (bench only)."""
+
+    def __init__(self):
+        self.times: dict[str, float] = {}
+        self._undo: list = []
+
+    def wrap(self, owner, attr: str, name: str):
+        fn = getattr(owner, attr)
+
+        def timed(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - t
+
+        setattr(owner, attr, timed)
+        self._undo.append((owner, attr, fn))
+
+    def restore(self):
+        for owner, attr, fn in reversed(self._undo):
+            setattr(owner, attr, fn)
+        self._undo.clear()
+
+
+class _Forward:
+    """Stand-in for a module attribute (``scipy.linalg`` as seen by one track module) that forwards everything."""
+
+    def __init__(self, target):
+        self._target = target
+
+    def __getattr__(self, name):
+        return getattr(self._target, name)
+
+
+def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -> dict[str, float]:
+    """One uncached re-analysis (+ its Green's functions when ``green``) with its stage split [s]."""
+    import scipy.linalg as sla
+
+    from sim_core.track import modal as modal_mod
+    from sim_core.track import panel as panel_mod
+    from sim_core.track import response as response_mod
+
+    timer = _StageTimer()
+    panel_mod.sla = _Forward(sla)
+    modal_mod.sla = _Forward(sla)
+    timer.wrap(panel_mod, "_ritz_reanalysis", "ritz")
+    timer.wrap(panel_mod.sla, "eigh", "ritz_eigh")
+    timer.wrap(panel_mod, "complex_modes", "complex_modes")
+    timer.wrap(modal_mod.sla, "eig", "complex_geev")
+    timer.wrap(response_mod, "moving_green_functions", "green_functions")
+    try:
+        t = time.perf_counter()
+        re = panel.with_pad_stiffness(stiffness)
+        re.modal_data
+        if green:
+            re.moving_green_functions(speed, xe, duration, dt)
+        total = time.perf_counter() - t
+    finally:
+        timer.restore()
+        panel_mod.sla = sla
+        modal_mod.sla = sla
+    st = timer.times
+    out = {"total": total, "ritz": st.get("ritz", 0.0), "ritz_eigh": st.get("ritz_eigh", 0.0),
+           "complex_modes": st.get("complex_modes", 0.0), "complex_geev": st.get("complex_geev", 0.0),
+           "green_functions": st.get("green_functions", 0.0)}  # fmt: skip
+    out["rest"] = total - out["ritz"] - out["complex_modes"] - out["green_functions"]
+    return out
 
 
 def main() -> int:
@@ -66,7 +145,7 @@ def main() -> int:
         modal = ModalSettings(max_frequency=300.0)
         xe = np.linspace(42.0, 50.0, 50)
     else:
-        params, modal = PanelParameters(), ModalSettings()
+        params, modal = PanelParameters(), ModalSettings(max_frequency=cfg.max_frequency)
         xe = default_excitation_positions()
     speed, duration, dt = 100 / 3.6, 0.1, 1e-4
 
@@ -110,14 +189,21 @@ def main() -> int:
     timings["cached_reload_s"] = statistics.median(reload)
 
     # Pad re-analysis (uncached: a new stiffness each repeat) + its Green's functions, vs full re-analysis.
-    re_times = []
+    zone = "transition" if "transition" in panel.pad_zones else sorted(panel.pad_zones)[0]
+    runs = []
     for i in range(cfg.repeats):
         k = 60e6 * 2 ** (i * 3 / max(1, cfg.repeats - 1)) * (1 + 1e-3 * i)
-        t = time.perf_counter()
-        re = panel.with_pad_stiffness({"transition": k})
-        re.moving_green_functions(speed, xe, duration, dt)
-        re_times.append(time.perf_counter() - t)
-    timings["pad_reanalysis_plus_green_s"] = statistics.median(re_times)
+        runs.append(_reanalysis_stages(panel, {zone: k}, speed, xe, duration, dt, green=True))
+    timings["pad_reanalysis_plus_green_s"] = statistics.median(r["total"] for r in runs)
+    stages = {"transition_zone_plus_green": {n: statistics.median(r[n] for r in runs) for n in runs[0]}}
+    # All zones scaled alike (the Gym env's pad action), modal data only (its default rail engine is "modal").
+    runs = []
+    for i in range(cfg.repeats):
+        ratio = 0.5 * 2 ** (i * 2 / max(1, cfg.repeats - 1)) * (1 + 1e-3 * i)
+        ks = {z: pad.stiffness * ratio for z, pad in panel.pad_zones.items()}
+        runs.append(_reanalysis_stages(panel, ks, speed, xe, duration, dt, green=False))
+    timings["pad_reanalysis_all_zones_modal_data_s"] = statistics.median(r["total"] for r in runs)
+    stages["all_zones_modal_data"] = {n: statistics.median(r[n] for r in runs) for n in runs[0]}
     t = time.perf_counter()
     full = panel.with_pad_stiffness({"transition": 333e6}, method="full")
     full.moving_green_functions(speed, xe, duration, dt)
@@ -129,6 +215,7 @@ def main() -> int:
         "model": {"n_dof": panel.fe.n_dof, "n_modes": n_modes, "cutoff_hz": modal.cutoff_frequency,
                   "n_excitation": int(xe.size), "n_time": int(G.shape[1])},  # fmt: skip
         "timings": timings,
+        "reanalysis_stages_s": stages,
         "peak_memory_gb": peak_gb,
         "ratios": {
             "numpy_reference_over_kernel": timings["green_functions_numpy_reference_scaled_s"] / timings["green_functions_s"],
@@ -147,6 +234,10 @@ def main() -> int:
     print(f"  {'peak_memory_gb':45s} {peak_gb:9.3f}   (target <= 4 GB)")
     for name, value in result["ratios"].items():
         print(f"  ratio {name:39s} {value:9.1f}x")
+    for case, st in stages.items():
+        print(f"  re-analysis stages ({case}, medians):")
+        for name, value in st.items():
+            print(f"    {name:43s} {value:9.3f}")
     if cfg.out:
         Path(cfg.out).write_text(json.dumps(result, indent=2))
     return 0
