@@ -73,6 +73,22 @@ def test_overdamped_modes_are_real_and_counted_once():
     assert np.allclose(np.sort(cm.s[real].real), np.sort(np.roots([1, 5, 1]).real))
 
 
+def test_complex_mode_normalisation_is_eq5_for_non_proportional_and_overdamped_modes():
+    # complex_modes computes a_n from the eigen-equation, a_n = (s² ψᵀψ − ψᵀΩ²ψ)/s; it must equal the definition
+    # a_n = ψᵀ(C_r + 2 s I)ψ (eq. 5), here with strongly coupled damping and two overdamped modes (real s).
+    rng = np.random.default_rng(7)
+    N = 30
+    omega = np.sort(rng.uniform(20, 2000, N))
+    A = rng.standard_normal((N, N))
+    C = A @ A.T / N * 30 + np.diag(rng.uniform(1, 50, N))
+    C[0, 0] += 8 * omega[0]  # overdamped lowest modes
+    C[1, 1] += 8 * omega[1]
+    cm = complex_modes(omega, C)
+    assert np.count_nonzero(cm.weight == 1) >= 2
+    a_def = np.einsum("in,in->n", cm.psi, C @ cm.psi) + 2 * cm.s * np.einsum("in,in->n", cm.psi, cm.psi)
+    assert np.abs(cm.a / a_def - 1).max() < 1e-10
+
+
 def test_pinned_pinned_frequency_of_discretely_supported_rail():
     # Uniform rail, pinned at the end supports, on 10 equal bays: w = sin(pi x / L) vanishes at every support, so
     # it is an exact mode at the pinned-pinned frequency f_pp = (pi/L)^2 sqrt(EI/m) / (2 pi), whatever the supports.

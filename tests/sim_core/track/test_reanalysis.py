@@ -60,6 +60,34 @@ def test_four_zones_at_once(zoned):
     assert np.abs(re.static_stiffness(XS) / zoned.static_stiffness(XS) - 1).max() > 0.02
 
 
+def test_ritz_static_vectors_are_orthonormal_to_the_basis_modes(zoned):
+    # The Ritz assembly takes V0ᵀ K0 S = Ω0² V0ᵀ M S = 0 (not computed) and the first Gram–Schmidt coefficients
+    # from K0 V0 = M V0 Ω0²: both rest on S being M-orthogonal to the basis modes, checked here.
+    re = zoned.with_pad_stiffness({"z1": 60e6, "z3": 400e6})
+    red = re._ritz()
+    omega0, V0 = zoned._basis_modes()
+    T = red.basis
+    N0 = omega0.size
+    S = T[:, N0:]
+    M, K0 = zoned.fe.M, zoned.fe.stiffness()
+    assert S.shape[1] > 0
+    assert np.abs(V0.T @ (M @ S)).max() < 1e-12
+    assert np.allclose(S.T @ (M @ S), np.eye(S.shape[1]), atol=1e-10)
+    scale = np.sqrt(np.outer(omega0**2, np.diag(S.T @ (K0 @ S))))  # |V0ᵀ K0 S| ≤ this by Cauchy–Schwarz
+    assert np.abs(V0.T @ (K0 @ S) / scale).max() < 1e-9
+
+
+def test_transpose_times_matches_the_sparse_product():
+    import scipy.sparse as sp
+
+    from sim_core.track.panel import _transpose_times
+
+    rng = np.random.default_rng(3)
+    B = sp.random(200, 17, density=0.02, random_state=4, format="csr")
+    X = rng.standard_normal((200, 9))
+    assert np.allclose(_transpose_times(B, X), B.T @ X, rtol=0, atol=1e-14)
+
+
 def test_reanalysis_does_not_call_the_sparse_eigensolver(zoned, monkeypatch):
     import sim_core.track.panel as panel_mod
 
