@@ -181,7 +181,12 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     The state is scaled as x = [Ω u; u̇], giving the balanced matrix S = [[0, Ω], [−Ω, −C_r]] (same
     eigenvalues as eq. 4's pencil), solved by LAPACK ``geev`` in double precision. (A float32 solve with
     float64 eigenvalue refinement was tried and rejected: eigenvector errors in clusters of nearly equal
-    sleeper modes cost up to 0.7 % in static compliance.)
+    sleeper modes cost up to 0.7 % in static compliance. So was a truncated complex treatment — the dense solve
+    only for the modes below f·max_frequency, f = 1.2–1.75, the modes above as decoupled oscillators with their
+    own c_ii, or as a separate block, with or without a first-order coupling correction: the damping coupling
+    of the default panel is not perturbative (modal damping ratios up to 0.16, 0.21 with 480 kN/mm pads): with
+    decoupled upper modes and f = 1.75, 480 kN/mm pads still moved the point receptance below max_frequency by
+    1.7 % and the Green's-function peak by 0.4 % (500 Hz model); ``scripts/study_complex_truncation.py``.)
     """
     omega = np.asarray(omega, dtype=float)
     N = omega.size
