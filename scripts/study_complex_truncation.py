@@ -21,9 +21,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from sim_core.track import CrossingPanel, ModalSettings
-from sim_core.track.modal import complex_modes, ComplexModes
-from sim_core.track.modal_data import ModalData
 from sim_core.track import response as R
+from sim_core.track.modal import ComplexModes, complex_modes
+from sim_core.track.modal_data import ModalData
+
 
 def resolvent_apply(cm, s, G):
     """Q(s_n)^-1 G[:, n] for each column n, via the modal expansion of cm (block's own modes)."""
