@@ -186,7 +186,8 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     own c_ii, or as a separate block, with or without a first-order coupling correction: the damping coupling
     of the default panel is not perturbative (modal damping ratios up to 0.16, 0.21 with 480 kN/mm pads): with
     decoupled upper modes and f = 1.75, 480 kN/mm pads still moved the point receptance below max_frequency by
-    1.7 % and the Green's-function peak by 0.4 % (500 Hz model); the study script is in commit 2d3948b, ``scripts/study_complex_truncation.py``; it was removed as an untested one-off.)
+    1.7 % and the Green's-function peak by 0.4 % (500 Hz model; the one-off study script
+    ``scripts/study_complex_truncation.py`` that measured it is in commit 2d3948b).)
     """
     omega = np.asarray(omega, dtype=float)
     N = omega.size
