@@ -170,12 +170,16 @@ def subset_matrix(kernel, wy, wx, ys, xs, series, A):
 
 
 @numba.njit(cache=True, nogil=True)
-def active_set(A, rhs, C, max_iter):
+def active_set(A, rhs, C, max_iter, n_simultaneous=0):
     """Kalker's active-set algorithm on a dense SPD matrix: p ≥ 0, d = A p − rhs ≥ 0, p·d = 0.
 
     ``C`` (bool, modified in place) is the initial contact set. Each iteration solves A_CC p_C = rhs_C by
-    Cholesky, drops the cells with p < 0, or else adds the exterior cells with d < 0 (relative tolerance
-    1e-13 of max p · A_00). Returns (p, iterations, status): status 1 converged, −1 iteration limit.
+    Cholesky; Kalker's rule then drops the cells with p < 0, or else adds the exterior cells with d < 0
+    (relative tolerance 1e-13 of max p · A_00). The first ``n_simultaneous`` iterations instead drop and add
+    in the same step (the primal–dual active-set rule C ← {p − d > 0}), which saves an iteration when a
+    start guess (the last time step's area) is off on both sides; Kalker's monotone rule then guarantees
+    termination. The fixed point of either rule is the unique solution. Returns (p, iterations, status):
+    status 1 converged, −1 iteration limit.
     """
     n = rhs.size
     p = np.zeros(n)
@@ -209,18 +213,18 @@ def active_set(A, rhs, C, max_iter):
                 s -= L[b, a] * x[b]
             x[a] = s / L[a, a]
         neg = False
-        for a in range(m):
-            if x[a] < 0.0:
-                C[ci[a]] = False
-                neg = True
-        if neg:
-            continue
-        p[:] = 0.0
         xmax = 0.0
         for a in range(m):
-            p[ci[a]] = x[a]
-            if x[a] > xmax:
+            if x[a] < 0.0:
+                neg = True
+            elif x[a] > xmax:
                 xmax = x[a]
+        simultaneous = it <= n_simultaneous
+        if neg and not simultaneous:
+            for a in range(m):
+                if x[a] < 0.0:
+                    C[ci[a]] = False
+            continue
         lim = -1e-13 * xmax * A[0, 0]
         add = False
         for i in range(n):
@@ -231,6 +235,14 @@ def active_set(A, rhs, C, max_iter):
                 if di < lim:
                     C[i] = True
                     add = True
+        if neg:  # simultaneous step: the drops as well
+            for a in range(m):
+                if x[a] < 0.0:
+                    C[ci[a]] = False
+            continue
         if not add:
+            p[:] = 0.0
+            for a in range(m):
+                p[ci[a]] = x[a]
             return p, it, 1
     return p, max_iter, -1

@@ -98,3 +98,31 @@ def test_an_initial_contact_guess_changes_iterations_never_the_solution():
                         initial_contact=exact).iterations == 1 < ref.iterations  # fmt: skip
     with pytest.raises(ParameterError, match="initial_contact must have the gap's shape"):
         solve_normal(g, d, d, approach=delta, initial_contact=exact[:-1])
+
+
+def test_simultaneous_and_kalker_rules_reach_the_same_active_set():
+    """The active-set kernel's simultaneous (drop + add) first iterations and Kalker's monotone rule have the
+    same unique fixed point, from any start."""
+    from sim_core.contact import _kernels as K
+    from sim_core.contact.influence import influence_operator
+    from sim_core.contact.influence import STEEL_ON_STEEL
+
+    n, d = 24, 0.5e-3
+    g = _two_patch_gap(n, d, 2)
+    delta = float(g.min()) + 12e-6
+    S = g < delta
+    ys, xs = np.nonzero(S)
+    op = influence_operator(n, n, d, d, STEEL_ON_STEEL)
+    A = np.empty((ys.size, ys.size))
+    K.subset_matrix(op.kernel, n, n, ys.astype(np.int64), xs.astype(np.int64), 0.0, A)
+    rhs = delta - g[S]
+    rng = np.random.default_rng(5)
+    ref, it_ref, st = K.active_set(A, rhs, rhs > 0.5 * rhs.max(), 200, 0)
+    assert st == 1 and (ref > 0).sum() > 10
+    for trial in range(6):
+        start = rng.random(rhs.size) < 0.5
+        for n_sim in (0, 2, 200):
+            p, it, status = K.active_set(A, rhs, start.copy(), 200, n_sim)
+            assert status == 1
+            assert np.array_equal(p > 0, ref > 0)
+            assert np.abs(p - ref).max() <= 1e-12 * ref.max()
