@@ -146,7 +146,7 @@ class ContactTable:
             self._ensure_node(seg + 2)
 
     def _s_of(self, delta_c: float) -> float:
-        return float(np.sqrt(max(delta_c - self.gap_min, 0.0)))
+        return math.sqrt(max(delta_c - self.gap_min, 0.0))
 
     def force(self, delta_c: float) -> float:
         """Contact force [N] at the contact approach δ_c [m] (0 below first contact)."""
@@ -201,10 +201,11 @@ class ContactTable:
                 f"total approach {delta_total:.6g} m needs a contact approach beyond the table's max_approach "
                 f"{self.max_approach:.6g} m")
         Q = float(self._out[0])
-        return self._result(d, Q, c * Q)
+        return self._result(d, Q, c * Q, evaluated=True)
 
-    def _result(self, d: float, Q: float, shift: float) -> dict:
-        if Q > 0:
+    def _result(self, d: float, Q: float, shift: float, evaluated: bool = False) -> dict:
+        """The outputs at contact approach d; ``evaluated``: ``_out`` already holds every field there."""
+        if Q > 0 and not evaluated:
             _pp_eval(self._coef, self._h, self._s_of(d), self._out)
         per = {v: (float(max(self._out[2 + j], 0.0)) if Q > 0 else 0.0) for j, v in enumerate(self.label_values)}
         i = min(int(round(self._s_of(d) / self._h)), self._npatch.size - 1)
