@@ -246,3 +246,65 @@ def active_set(A, rhs, C, max_iter, n_simultaneous=0):
                 p[ci[a]] = x[a]
             return p, it, 1
     return p, max_iter, -1
+
+
+# ---- contact patches: 8-connected components of p > 0 with their statistics (``solver._patches``) --------
+
+
+@numba.njit(cache=True, nogil=True)
+def patch_statistics(p):
+    """Label the 8-connected components of ``p > 0`` (row-major scan order of their first cell, as
+    ``scipy.ndimage.label`` with a 3 × 3 structure) and return, per patch, the rows of ``stats`` (n, 9):
+    Σp, Σp·col, Σp·row, cells, max p, row min, row max + 1, col min, col max + 1."""
+    ny, nx = p.shape
+    lab = np.zeros((ny, nx), np.int64)
+    stack = np.empty(ny * nx, np.int64)
+    stats = np.zeros((ny * nx // 2 + 1, 9))
+    n = 0
+    for r0 in range(ny):
+        for c0 in range(nx):
+            if p[r0, c0] <= 0.0 or lab[r0, c0] != 0:
+                continue
+            n += 1
+            st = stats[n - 1]
+            st[5] = r0
+            st[6] = r0 + 1
+            st[7] = c0
+            st[8] = c0 + 1
+            lab[r0, c0] = n
+            top = 0
+            stack[0] = r0 * nx + c0
+            top = 1
+            while top > 0:
+                top -= 1
+                idx = stack[top]
+                r = idx // nx
+                c = idx - r * nx
+                v = p[r, c]
+                st[0] += v
+                st[1] += v * c
+                st[2] += v * r
+                st[3] += 1.0
+                if v > st[4]:
+                    st[4] = v
+                if r < st[5]:
+                    st[5] = r
+                if r + 1 > st[6]:
+                    st[6] = r + 1
+                if c < st[7]:
+                    st[7] = c
+                if c + 1 > st[8]:
+                    st[8] = c + 1
+                for dr in range(-1, 2):
+                    rr = r + dr
+                    if rr < 0 or rr >= ny:
+                        continue
+                    for dc in range(-1, 2):
+                        cc = c + dc
+                        if cc < 0 or cc >= nx:
+                            continue
+                        if p[rr, cc] > 0.0 and lab[rr, cc] == 0:
+                            lab[rr, cc] = n
+                            stack[top] = rr * nx + cc
+                            top += 1
+    return stats[:n].copy()

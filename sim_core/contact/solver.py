@@ -57,7 +57,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy import ndimage
 
 from .._validate import (
     ParameterError,
@@ -634,23 +633,14 @@ def _pin_available(p_warm, win) -> bool:
 
 
 def _patches(pressure, dx, dy, origin):
-    mask = pressure > 0
-    lab, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
-    if n == 0:
-        return ()
-    objs = ndimage.find_objects(lab)
-    ny, nx = pressure.shape
-    xs = origin[0] + np.arange(nx) * dx
-    ys = origin[1] + np.arange(ny) * dy
+    """The connected patches (8-connectivity) of the contact, by one compiled pass over the grid."""
+    stats = _k.patch_statistics(np.ascontiguousarray(pressure, dtype=float))
     out = []
-    for k, sl in enumerate(objs, start=1):
-        sub = np.where(lab[sl] == k, pressure[sl], 0.0)
-        tot = float(sub.sum())
-        cx = float((sub.sum(axis=0) * xs[sl[1]]).sum() / tot)
-        cy = float((sub.sum(axis=1) * ys[sl[0]]).sum() / tot)
-        out.append(ContactPatch(force=tot * dx * dy, area=float(np.count_nonzero(sub)) * dx * dy,
-                                centroid=(cx, cy), max_pressure=float(sub.max()),
-                                n_cells=int(np.count_nonzero(sub)), rows=sl[0], cols=sl[1]))
+    for tot, scol, srow, cells, pmax, r0, r1, c0, c1 in stats:
+        out.append(ContactPatch(force=float(tot) * dx * dy, area=float(cells) * dx * dy,
+                                centroid=(origin[0] + dx * float(scol / tot), origin[1] + dy * float(srow / tot)),
+                                max_pressure=float(pmax), n_cells=int(cells), rows=slice(int(r0), int(r1)),
+                                cols=slice(int(c0), int(c1))))  # fmt: skip
     out.sort(key=lambda c: (c.centroid[1], c.centroid[0]))
     return tuple(out)
 

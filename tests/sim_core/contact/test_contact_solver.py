@@ -388,3 +388,35 @@ def test_gap_and_grid_validation():
         solve_normal(g, -DX, DY, force=1.0)
     with pytest.raises(ParameterError, match="dense"):
         solve_normal(wavy_gap(90, 90, 0), DX, DY, force=1e3, method="dense", potential_area="full")
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_patch_statistics_equal_an_independent_labelling(seed):
+    """The compiled patch pass against scipy.ndimage.label (8-connectivity) on random sparse pressure fields:
+    same patches, forces, areas, centroids, maxima and bounding boxes."""
+    from scipy import ndimage
+
+    from sim_core.contact.solver import _patches
+
+    rng = np.random.default_rng(seed)
+    ny, nx = rng.integers(5, 40, size=2)
+    p = np.where(rng.random((ny, nx)) < 0.35, rng.uniform(0.1, 2.0, (ny, nx)) * 1e9, 0.0)
+    dx, dy, origin = 1e-3, 0.5e-3, (47.1, -0.02)
+    got = _patches(p, dx, dy, origin)
+    lab, n = ndimage.label(p > 0, structure=np.ones((3, 3), bool))
+    assert len(got) == n > 0
+    ref = []
+    for k, sl in enumerate(ndimage.find_objects(lab), start=1):
+        sub = np.where(lab[sl] == k, p[sl], 0.0)
+        ys, xs = np.nonzero(sub)
+        w = sub[ys, xs]
+        ref.append((sub.sum() * dx * dy, (origin[0] + dx * (sl[1].start + (w * xs).sum() / w.sum()),
+                                          origin[1] + dy * (sl[0].start + (w * ys).sum() / w.sum())),
+                    sub.max(), ys.size, sl))  # fmt: skip
+    ref.sort(key=lambda r: (r[1][1], r[1][0]))
+    for g, (force, c, pmax, cells, sl) in zip(got, ref):
+        assert g.force == pytest.approx(force, rel=1e-12)
+        assert g.centroid == pytest.approx(c, rel=1e-12, abs=1e-15)
+        assert g.max_pressure == pmax and g.n_cells == cells and g.area == pytest.approx(cells * dx * dy)
+        assert (g.rows, g.cols) == (slice(sl[0].start, sl[0].stop), slice(sl[1].start, sl[1].stop))
+    assert _patches(np.zeros((4, 4)), dx, dy, origin) == ()
