@@ -176,7 +176,10 @@ class Scenario:
 
 
 class Simulator:
-    """Holds the expensive objects of repeated passages (track models, contact geometries).
+    """Holds the expensive objects of repeated passages (track models, crossing tabulations, contact
+    geometries, contact tables). None of them changes a result: each is a pure function of its key, and the
+    contact tables (keyed by the contact problem itself, :func:`table_key`) are shared by every passage that
+    meets the same gap — designs, wheels and offsets alike.
 
     ``track``: a fixed :class:`~sim_core.track.ModalTrack` (e.g. imported modal data) instead of the built-in
     crossing panel; then ``Scenario.pad_stiffness`` must stay at its reference value.
@@ -191,7 +194,7 @@ class Simulator:
         # crossing parameters -> the nominal ParametricCrossing, whose design-independent tabulation every
         # design's surface reuses (a few, ~36 MB each)
         self._crossings: dict[str, ParametricCrossing] = BoundedCache(4)
-        # (geometry key, gap key) -> ContactTable of a gap met on consecutive steps (bounded: RL runs are long)
+        # table_key -> ContactTable of a gap met on consecutive steps (bounded: RL runs are long)
         self.contact_tables: dict[tuple, Any] = BoundedCache(512)
         self.region_gaps: dict[tuple, dict] = {}
 
