@@ -50,13 +50,18 @@ def test_complex_modes_of_proportional_damping_are_analytic():
     assert np.all(cm.weight == 2)
 
 
+def _non_proportional_system(seed, N, f_lo, f_hi, scale, diag_max):
+    """Eigenfrequencies [rad/s] and a dense SPD damping matrix coupling every mode (random, reproducible)."""
+    rng = np.random.default_rng(seed)
+    omega = np.sort(rng.uniform(f_lo, f_hi, N))
+    A = rng.standard_normal((N, N))
+    return omega, A @ A.T / N * scale + np.diag(rng.uniform(1, diag_max, N))
+
+
 def test_complex_modes_reproduce_the_reduced_receptance():
     # Non-proportional damping: sum_n psi psi^T / (a (i w - s)) == (Omega^2 + i w C - w^2 I)^-1 exactly.
-    rng = np.random.default_rng(1)
     N = 40
-    omega = np.sort(rng.uniform(50, 3000, N))
-    A = rng.standard_normal((N, N))
-    C = A @ A.T / N * 20 + np.diag(rng.uniform(1, 40, N))
+    omega, C = _non_proportional_system(1, N, 50, 3000, 20, 40)
     cm = complex_modes(omega, C)
     tol = 1e-10
     for w in (0.0, 300.0, 1500.0, 4000.0):
@@ -76,11 +81,7 @@ def test_overdamped_modes_are_real_and_counted_once():
 def test_complex_mode_normalisation_is_eq5_for_non_proportional_and_overdamped_modes():
     # complex_modes computes a_n from the eigen-equation, a_n = (s² ψᵀψ − ψᵀΩ²ψ)/s; it must equal the definition
     # a_n = ψᵀ(C_r + 2 s I)ψ (eq. 5), here with strongly coupled damping and two overdamped modes (real s).
-    rng = np.random.default_rng(7)
-    N = 30
-    omega = np.sort(rng.uniform(20, 2000, N))
-    A = rng.standard_normal((N, N))
-    C = A @ A.T / N * 30 + np.diag(rng.uniform(1, 50, N))
+    omega, C = _non_proportional_system(7, 30, 20, 2000, 30, 50)
     C[0, 0] += 8 * omega[0]  # overdamped lowest modes
     C[1, 1] += 8 * omega[1]
     cm = complex_modes(omega, C)
