@@ -191,8 +191,12 @@ def active_set(A, rhs, C, max_iter, n_simultaneous=0):
                 ci[m] = i
                 m += 1
         if m == 0:  # everything released: restart from all cells that the rigid overlap loads
+            any_loaded = False
             for i in range(n):
                 C[i] = rhs[i] > 0.0
+                any_loaded = any_loaded or C[i]
+            if not any_loaded:  # no overlap anywhere: p = 0 is the solution
+                return p, it, 1
             continue
         M = np.empty((m, m))
         for a in range(m):
@@ -263,7 +267,7 @@ def patch_statistics(p):
     n = 0
     for r0 in range(ny):
         for c0 in range(nx):
-            if p[r0, c0] <= 0.0 or lab[r0, c0] != 0:
+            if not p[r0, c0] > 0.0 or lab[r0, c0] != 0:
                 continue
             n += 1
             st = stats[n - 1]

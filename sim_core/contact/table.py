@@ -70,7 +70,7 @@ class ContactTable:
         self.max_approach = require_positive("max_approach [m]", max_approach)
         n_nodes = require_int("n_nodes", n_nodes, minimum=4)
         self._gap = np.array(gap, dtype=float)
-        self._labels = None if labels is None else np.asarray(labels)
+        self._labels = None if labels is None else np.array(labels)
         self._dx, self._dy, self._materials, self._tol = float(dx), float(dy), materials, float(tol)
         g0 = float(np.min(self._gap))
         self.gap_min = g0
@@ -115,16 +115,23 @@ class ContactTable:
             return
         j = min(max(j, self._n_done + 7), n - 1)
         dA = self._dx * self._dy
+        # solved into locals and committed only when the whole chunk is valid, so that a failed fill leaves the
+        # table exactly as it was (same warm start next time)
+        warm, rows = self._warm, []
+        q_prev = self._Q[self._n_done - 1]
         for i in range(self._n_done, j + 1):
             r = solve_normal(self._gap, self._dx, self._dy, approach=float(self.deltas[i]), materials=self._materials,
-                             warm_start=self._warm, tol=self._tol)  # fmt: skip
-            self._warm = r if r.force > 0 else None
-            self._Q[i], self._pmax[i], self._npatch[i] = r.force, r.max_pressure, r.n_patches
-            for k, v in enumerate(self.label_values):
-                m = self._labels == v
-                self._per_label[k, i] = float(r.pressure[m].sum() * dA) if m.any() else 0.0
-            if self._Q[i] < self._Q[i - 1]:
+                             warm_start=warm, tol=self._tol)  # fmt: skip
+            warm = r if r.force > 0 else None
+            if r.force < q_prev:
                 raise ParameterError("contact force is not monotone in the approach (tabulation failed)")
+            q_prev = r.force
+            per = [float(r.pressure[self._labels == v].sum() * dA) for v in self.label_values]
+            rows.append((i, r.force, r.max_pressure, r.n_patches, per))
+        for i, q, pm, npch, per in rows:
+            self._Q[i], self._pmax[i], self._npatch[i] = q, pm, npch
+            self._per_label[:, i] = per
+        self._warm = warm
         self._n_done = j + 1
         # Fields interpolated by monotone piecewise cubics (PCHIP) in s on uniform nodes: Q, p_max, forces per
         # label. (Q(δ) of a discretised patch has small kinks where cells enter contact, which limits any
@@ -234,7 +241,7 @@ def _solve_series(coef, h, s_max, gap_min, delta_total, c, out):  # pragma: no c
     """δ_c with δ_c + c Q(δ_c) = δ_total (safeguarded Newton in s); NaN if beyond the table. Leaves Q in out[0]."""
     d_max = gap_min + s_max * s_max
     _pp_eval(coef, h, s_max, out)
-    if d_max + c * out[0] < delta_total * (1.0 - 1e-12):
+    if d_max + c * out[0] < delta_total - 1e-12 * max(abs(delta_total), s_max * s_max):  # beyond the table
         return np.nan
     lo, hi = 0.0, s_max
     sv = min(np.sqrt(max(delta_total - gap_min, 0.0)), s_max)

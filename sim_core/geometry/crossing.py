@@ -200,6 +200,7 @@ class ParametricCrossing:
             raise ParameterError(f"nose_design must be a 'nose' HeightDesign, got {nose_design.name!r}")
         self.wing_design = wing_design
         self.nose_design = nose_design
+        self._lattice_step = float(lattice_step)
         self.lattice = lattice(self.params.y_min, self.params.y_max, lattice_step)
         p = self.params
         n = int(round((p.stations_to - p.stations_from) / p.station_spacing)) + 1
@@ -214,8 +215,7 @@ class ParametricCrossing:
     ) -> "ParametricCrossing":
         """The same crossing with other design levers (shares the design-independent tabulation)."""
         return ParametricCrossing(self.params, wing_design=wing_design, nose_design=nose_design,
-                                  lattice_step=float(self.lattice[1] - self.lattice[0]),
-                                  _layers=self._layers)  # fmt: skip
+                                  lattice_step=self._lattice_step, _layers=self._layers)  # fmt: skip
 
     # -- description at a station --
     def wing_height_correction(self, x) -> np.ndarray:
@@ -332,10 +332,11 @@ class ParametricCrossing:
         )
 
     def _layers_for(self, row_step: float) -> "_Layers":
-        """The design-independent layers of the tabulated surface (computed once per row step)."""
-        if row_step not in self._layers:
-            self._layers[row_step] = _Layers.build(self, self._rows(row_step))
-        return self._layers[row_step]
+        """The design-independent layers of the tabulated surface (computed once per row step and lattice)."""
+        key = (row_step, self._lattice_step)
+        if key not in self._layers:
+            self._layers[key] = _Layers.build(self, self._rows(row_step))
+        return self._layers[key]
 
     def surface(self, row_step: float = 0.005) -> RailSurface:
         """Tabulated rail surface (rows every ``row_step`` m, stations included exactly).

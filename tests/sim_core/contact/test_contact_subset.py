@@ -116,6 +116,8 @@ def test_simultaneous_and_kalker_rules_reach_the_same_active_set():
     A = np.empty((ys.size, ys.size))
     K.subset_matrix(op.kernel, n, n, ys.astype(np.int64), xs.astype(np.int64), 0.0, A)
     rhs = delta - g[S]
+    p0, _, st0 = K.active_set(A, -np.abs(rhs), np.ones(rhs.size, bool), 50, 4)  # no overlap anywhere
+    assert st0 == 1 and not p0.any()
     rng = np.random.default_rng(5)
     ref, it_ref, st = K.active_set(A, rhs, rhs > 0.5 * rhs.max(), 200, 0)
     assert st == 1 and (ref > 0).sum() > 10

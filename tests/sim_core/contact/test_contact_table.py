@@ -79,6 +79,17 @@ def test_lazy_filling_never_changes_a_result():
         ContactTable(g, dx, dy, 0.3e-3, labels=lab).approach_for_force(1e9)
 
 
+def test_solve_without_series_compliance_on_a_gap_with_negative_minimum():
+    """Rigid interpenetration (min gap < 0) with c = 0: the bracketed solve must not be taken for 'beyond the
+    table' (review finding: the range check was relative to a negative δ)."""
+    g, dx, dy, lab = _gap()
+    g = g - 1.7e-5
+    t = ContactTable(g, dx, dy, 0.3e-3, labels=lab)
+    for total in np.linspace(-1.6e-5, 0.2e-3, 25):
+        out = t.solve(total)
+        assert out["approach"] == pytest.approx(total, abs=1e-15) and out["force"] > 0
+
+
 def test_gap_key_and_bounded_cache():
     g, dx, dy, lab = _gap()
     assert gap_key(g, dx, dy, lab) == gap_key(g.copy(), dx, dy, lab.copy())

@@ -201,6 +201,18 @@ def test_tabulated_surface_rows_are_the_profiles_with_any_design(params):
     assert len(base._layers) == 1
 
 
+def test_shared_layers_do_not_depend_on_which_crossing_tabulates_first():
+    """with_designs keeps the exact lattice step: layers built by the base serve its derived crossings
+    bit-identically (review finding: a step recomputed from the lattice drifted by 3e-19 m)."""
+    base = ParametricCrossing()
+    d = HeightDesign.from_unit(np.linspace(-1, 1, 6), 46.4, 47.8, max_offset=0.003)
+    base.surface()  # the base builds the layers first
+    s = base.with_designs(d).surface()
+    alone = ParametricCrossing(wing_design=d).surface()
+    assert np.array_equal(s.z, alone.z) and np.array_equal(s.labels, alone.labels)
+    assert np.array_equal(base.with_designs(d).lattice, base.lattice)
+
+
 def test_design_lever_raises_the_wing_rail(crossing):
     d = wing_design([0.001, 0.002, 0.002, 0.001], crossing.params.x_tcp)
     c2 = crossing.with_designs(wing_design=d)
