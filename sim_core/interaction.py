@@ -381,12 +381,7 @@ def step(setup: PassageSetup, state: PassageState, *, keep_contact: bool = False
     R = float(setup.residual[k])
     if state.z_ref is None:  # static equilibrium at the start: Q_0 = static wheel load
         if region and cg is entry_cg:  # the first step uses the tabulated contact: invert the same relation
-            table = setup.tables.get(gkey)
-            if table is None:
-                table = ContactTable(cg.gap, cg.dx, cg.dy, cg.max_approach, labels=cg.labels,
-                                     tol=min(fid.contact_tol, 1e-8))  # fmt: skip
-                setup.tables[gkey] = table
-            delta0 = table.approach_for_force(sc.vehicle.static_load, R)
+            delta0 = _table(setup, cg, gkey).approach_for_force(sc.vehicle.static_load, R)
         else:
             r0 = solve_normal(cg.gap, cg.dx, cg.dy, force=sc.vehicle.static_load, series_compliance=R,
                               tol=fid.contact_tol)  # fmt: skip
@@ -461,6 +456,16 @@ def table_key(cg: ContactGap, fid: Fidelity) -> tuple:
     return (float(cg.max_approach), float(fid.contact_tol), gap_key(cg.gap, cg.dx, cg.dy, cg.labels))
 
 
+def _table(setup: PassageSetup, cg: ContactGap, key: tuple) -> ContactTable:
+    """The (shared) contact table of this gap, created on first use."""
+    table = setup.tables.get(key)
+    if table is None:
+        table = ContactTable(cg.gap, cg.dx, cg.dy, cg.max_approach, labels=cg.labels,
+                             tol=min(setup.fidelity.contact_tol, 1e-8))  # fmt: skip
+        setup.tables[key] = table
+    return table
+
+
 def _contact(setup: PassageSetup, state: PassageState, cg, key, delta: float, R: float, keep_contact: bool,
              invariant: bool = False):  # fmt: skip
     """Kalker's solution for this step: from a table when the same gap was seen before, else a direct solve.
@@ -473,20 +478,12 @@ def _contact(setup: PassageSetup, state: PassageState, cg, key, delta: float, R:
     # (from an earlier passage on the same Simulator) never changes which steps use one, so results do not
     # depend on what was simulated before.
     last = state.last_gap
-    if invariant:
-        use_table = True
-    elif last is not None and _may_be_equal(last[0], cg):
-        if last[1] is None:
-            last = (last[0], table_key(last[0], fid))
+    use_table = invariant
+    if not invariant and last is not None and _may_be_equal(last[0], cg):
         key = key if key is not None else table_key(cg, fid)
-        use_table = key == last[1]
-    else:
-        use_table = False
+        use_table = key == (last[1] if last[1] is not None else table_key(last[0], fid))
     state.last_gap = (cg, key)
-    table = setup.tables.get(key) if use_table else None
-    if table is None and use_table:
-        table = ContactTable(cg.gap, cg.dx, cg.dy, cg.max_approach, labels=cg.labels, tol=min(fid.contact_tol, 1e-8))
-        setup.tables[key] = table
+    table = _table(setup, cg, key) if use_table else None
     if table is not None and not keep_contact:
         out = table.solve(delta, R)
         forces = {name: out["per_label"].get(lab, 0.0) for lab, name in LABELS.items()}
@@ -499,8 +496,7 @@ def _contact(setup: PassageSetup, state: PassageState, cg, key, delta: float, R:
                        origin=(float(cg.x[0]), float(cg.y[0])),
                        initial_contact=_carried_contact(state.last_contact, cg))  # fmt: skip
     Q = res.force
-    state.last_contact = ((float(cg.x[0]) - cg.x_wheel, float(cg.y[0]), cg.dx, cg.dy, res.pressure > 0)
-                          if Q > 0 else None)  # fmt: skip
+    state.last_contact = (float(cg.x[0]) - cg.x_wheel, float(cg.y[0]), cg.dx, cg.dy, res.contact) if Q > 0 else None
     rail_forces = {name: 0.0 for name in LABELS.values()}
     if Q > 0:
         dA = cg.dx * cg.dy

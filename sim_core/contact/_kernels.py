@@ -223,23 +223,18 @@ def active_set(A, rhs, C, max_iter, n_simultaneous=0):
                 neg = True
             elif x[a] > xmax:
                 xmax = x[a]
-        simultaneous = it <= n_simultaneous
-        if neg and not simultaneous:
-            for a in range(m):
-                if x[a] < 0.0:
-                    C[ci[a]] = False
-            continue
-        lim = -1e-13 * xmax * A[0, 0]
         add = False
-        for i in range(n):
-            if not C[i]:
-                di = -rhs[i]
-                for a in range(m):
-                    di += A[i, ci[a]] * x[a]
-                if di < lim:
-                    C[i] = True
-                    add = True
-        if neg:  # simultaneous step: the drops as well
+        if not neg or it <= n_simultaneous:  # Kalker: adds only once nothing is dropped
+            lim = -1e-13 * xmax * A[0, 0]
+            for i in range(n):
+                if not C[i]:
+                    di = -rhs[i]
+                    for a in range(m):
+                        di += A[i, ci[a]] * x[a]
+                    if di < lim:
+                        C[i] = True
+                        add = True
+        if neg:
             for a in range(m):
                 if x[a] < 0.0:
                     C[ci[a]] = False
@@ -276,7 +271,6 @@ def patch_statistics(p):
             st[7] = c0
             st[8] = c0 + 1
             lab[r0, c0] = n
-            top = 0
             stack[0] = r0 * nx + c0
             top = 1
             while top > 0:

@@ -70,7 +70,6 @@ class ContactTable:
         self.max_approach = require_positive("max_approach [m]", max_approach)
         n_nodes = require_int("n_nodes", n_nodes, minimum=4)
         self._gap = np.array(gap, dtype=float)
-        self._labels = None if labels is None else np.array(labels)
         self._dx, self._dy, self._materials, self._tol = float(dx), float(dy), materials, float(tol)
         g0 = float(np.min(self._gap))
         self.gap_min = g0
@@ -79,6 +78,7 @@ class ContactTable:
         self.deltas = g0 + s**2
         lab_values = np.unique(labels) if labels is not None else np.array([], dtype=int)
         self.label_values = tuple(int(v) for v in lab_values)
+        self._label_masks = [np.asarray(labels) == v for v in self.label_values]  # copies: later fills need them
         self._Q = np.zeros(n_nodes)
         self._pmax = np.zeros(n_nodes)
         self._npatch = np.zeros(n_nodes)
@@ -126,7 +126,7 @@ class ContactTable:
             if r.force < q_prev:
                 raise ParameterError("contact force is not monotone in the approach (tabulation failed)")
             q_prev = r.force
-            per = [float(r.pressure[self._labels == v].sum() * dA) for v in self.label_values]
+            per = [float(r.pressure[m].sum() * dA) for m in self._label_masks]
             rows.append((i, r.force, r.max_pressure, r.n_patches, per))
         for i, q, pm, npch, per in rows:
             self._Q[i], self._pmax[i], self._npatch[i] = q, pm, npch
@@ -149,7 +149,7 @@ class ContactTable:
         if s < self._s_valid:
             return
         seg = min(int(s / self._h), self._s.size - 2)
-        while seg >= self._n_valid and self._n_done < self._s.size:
+        if seg >= self._n_valid:  # nodes up to seg + 2 make segment seg final (n_valid = solved − 2)
             self._ensure_node(seg + 2)
 
     def _s_of(self, delta_c: float) -> float:

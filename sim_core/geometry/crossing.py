@@ -207,7 +207,7 @@ class ParametricCrossing:
         self.station_x = p.x_tcp + p.stations_from + p.station_spacing * np.arange(n)
         self._desc = [self._describe(float(x)) for x in self.station_x]
         self._surface = None
-        # row_step -> _Layers: the design-independent part of the tabulation, shared with with_designs()
+        # (row_step, lattice_step) -> _Layers: the design-independent tabulation, shared with with_designs()
         self._layers = {} if _layers is None else _layers
 
     def with_designs(
@@ -448,7 +448,7 @@ class _Layers:
 
     def blend(self, station_values: np.ndarray, nose: bool = False) -> np.ndarray:
         """Row values of a station quantity, blended as :meth:`ParametricCrossing._blend` does."""
-        a, b = station_values[self.k], station_values[np.minimum(self.k + 1, station_values.size - 1)]
+        a, b = station_values[self.k], station_values[self.k + 1]  # k <= n_stations − 2 (end rows: t = 0 / 1)
         out = (1 - self.t) * a + self.t * b
         if nose:
             out = np.where(self.source == 0, a, np.where(self.source == 1, b, out))

@@ -392,7 +392,8 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     S = K₀⁻¹ B_P of the changed pads P (B_P: their relative-displacement vectors), M-orthonormalised. With
     K = K₀ + B_P ΔK B_Pᵀ the subspace contains the exact static response to any change of those pads
     (Woodbury identity). The reduced matrices are assembled blockwise from quantities of the basis
-    (Vᵀ₀K₀V₀ = Ω₀², Vᵀ₀C₀V₀ = C_r0, Vᵀ₀K₀S = Ω₀² Vᵀ₀MS = 0), and the exact static flexibility on the rail follows from Woodbury:
+    (Vᵀ₀K₀V₀ = Ω₀², Vᵀ₀C₀V₀ = C_r0, Vᵀ₀K₀S = Ω₀² Vᵀ₀MS = 0), and the exact static flexibility on the rail
+    follows from Woodbury:
     K⁻¹ = K₀⁻¹ − S (ΔK⁻¹ + B_Pᵀ S)⁻¹ Sᵀ.
     """
     omega0, V0 = basis._basis_modes()
