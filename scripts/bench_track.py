@@ -10,7 +10,7 @@ Measured: cold modal analysis (FE → undamped modes → complex modes → resid
 function set of a 0.72 s passage at 100 km/h (37.2–57.2 m, 0.1 s long, dt = 1e-4 s); one pad-stiffness
 re-analysis + its Green's functions, against a full re-analysis (baseline); cached reload against the cold
 computation; the stage split of the re-analysis (Ritz reduction incl. its dense eigh, complex modes incl. the
-dense 2N × 2N geev, Green's functions, rest = residual, rail shapes, FE assembly and cache I/O), also for a
+dense 2N × 2N eigen-solution (``_lapack.eig_top_rows``), Green's functions, rest = residual, rail shapes, FE assembly and cache I/O), also for a
 re-analysis of all pad zones scaled alike (what the Gym env does for a pad-stiffness action, modal data only);
 the compiled Green's-function kernel against the plain-numpy reference (baseline, timed on a
 subset and scaled); peak resident memory. Targets: ≤ 60 s, ≤ 4 GB; ≤ 5 s; ≤ 1 s.
@@ -98,11 +98,10 @@ def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -
 
     timer = _StageTimer()
     panel_mod.sla = _Forward(sla)
-    modal_mod.sla = _Forward(sla)
     timer.wrap(panel_mod, "_ritz_reanalysis", "ritz")
     timer.wrap(panel_mod.sla, "eigh", "ritz_eigh")
     timer.wrap(panel_mod, "complex_modes", "complex_modes")
-    timer.wrap(modal_mod.sla, "eig", "complex_geev")
+    timer.wrap(modal_mod, "eig_top_rows", "complex_eig")
     timer.wrap(response_mod, "moving_green_functions", "green_functions")
     try:
         t = time.perf_counter()
@@ -114,10 +113,9 @@ def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -
     finally:
         timer.restore()
         panel_mod.sla = sla
-        modal_mod.sla = sla
     st = timer.times
     out = {"total": total, "ritz": st.get("ritz", 0.0), "ritz_eigh": st.get("ritz_eigh", 0.0),
-           "complex_modes": st.get("complex_modes", 0.0), "complex_geev": st.get("complex_geev", 0.0),
+           "complex_modes": st.get("complex_modes", 0.0), "complex_eig": st.get("complex_eig", 0.0),
            "green_functions": st.get("green_functions", 0.0)}  # fmt: skip
     out["rest"] = total - out["ritz"] - out["complex_modes"] - out["green_functions"]
     return out

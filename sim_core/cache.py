@@ -70,11 +70,27 @@ def to_jsonable(obj: Any) -> Any:
     raise TypeError(f"cannot describe {type(obj).__name__} for a cache key")
 
 
+class CanonicalInputs:
+    """Inputs described once in canonical JSON, for an object whose entries of several kinds share them (the
+    description of a track layout with a few hundred rail seats takes ~30 ms; hashing it again, < 1 ms)."""
+
+    __slots__ = ("text",)
+
+    def __init__(self, inputs: Any):
+        self.text = _canonical_json(inputs)
+
+
+def _canonical_json(obj: Any) -> str:
+    return json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"))
+
+
 def cache_key(kind: str, inputs: Any) -> str:
-    """SHA-256 key of ``inputs`` for entries of ``kind`` (includes package and cache-format versions)."""
-    payload = {"kind": kind, "inputs": to_jsonable(inputs), "version": __version__, "format": CACHE_FORMAT_VERSION}
-    text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()
+    """SHA-256 key of ``inputs`` (or of a :class:`CanonicalInputs`) for entries of ``kind`` (includes package and
+    cache-format versions): the hash of the canonical JSON ``{"format", "inputs", "kind", "version"}``."""
+    text = inputs.text if isinstance(inputs, CanonicalInputs) else _canonical_json(inputs)
+    payload = (f'{{"format":{json.dumps(CACHE_FORMAT_VERSION)},"inputs":{text},"kind":{json.dumps(kind)},'
+               f'"version":{json.dumps(__version__)}}}')  # fmt: skip
+    return hashlib.sha256(payload.encode()).hexdigest()
 
 
 def _digest(arrays: Mapping[str, np.ndarray]) -> str:

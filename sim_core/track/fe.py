@@ -144,6 +144,18 @@ class FEModel:
     def n_dof(self) -> int:
         return self.M.shape[0]
 
+    def with_pads(self, layout: TrackLayout) -> "FEModel":
+        """This model with the rail pads of ``layout``, whose seats must equal this model's seats but for their
+        pads (what :meth:`CrossingPanel.with_pad_stiffness` makes): shares the structural matrices, so no
+        re-assembly. Equal to ``assemble(layout)`` (test)."""
+        zones = np.array([s.zone for s in layout.seats])
+        if zones.shape != self.seat_zone.shape or not np.array_equal(zones, self.seat_zone):
+            raise ParameterError("with_pads needs a layout with the same rail seats (only their pads may differ)")
+        return FEModel(K_struct=self.K_struct, C_struct=self.C_struct, M=self.M, pad_incidence=self.pad_incidence,
+                       pad_stiffness=np.array([s.pad.stiffness for s in layout.seats]),
+                       pad_damping=np.array([s.pad.damping for s in layout.seats]), seat_zone=zones,
+                       rail_nodes=self.rail_nodes, running_rail=self.running_rail, dof_x=self.dof_x)  # fmt: skip
+
     @property
     def running(self) -> RailNodes:
         return self.rail_nodes[self.running_rail]

@@ -31,6 +31,7 @@ import scipy.sparse.linalg as spla
 
 from .._progress import progress_bar
 from .._validate import ParameterError, require_in_range, require_int
+from ._lapack import eig_top_rows
 
 
 @dataclass(frozen=True)
@@ -179,7 +180,10 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     """Complex modes of ü + C_r u̇ + diag(ω²) u = f (eqs. 3–5), from the 2N state-space eigenproblem.
 
     The state is scaled as x = [Ω u; u̇], giving the balanced matrix S = [[0, Ω], [−Ω, −C_r]] (same
-    eigenvalues as eq. 4's pencil), solved by LAPACK ``geev`` in double precision. (A float32 solve with
+    eigenvalues as eq. 4's pencil), solved in double precision by ``dgeev``'s own LAPACK steps with only the
+    displacement half of the eigenvectors carried through the QR iteration and one eigenvector per conjugate pair
+    (:func:`._lapack.eig_top_rows`; equal to ``scipy.linalg.eig`` to rounding, 3.4 s instead of 4.1 s for
+    2N = 1574 on one core). (A float32 solve with
     float64 eigenvalue refinement was tried and rejected: eigenvector errors in clusters of nearly equal
     sleeper modes cost up to 0.7 % in static compliance. So was a truncated complex treatment — the dense solve
     only for the modes below f·max_frequency, f = 1.2–1.75, the modes above as decoupled oscillators with their
@@ -195,30 +199,24 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     if C_r.shape != (N, N):
         raise ParameterError(f"C_reduced must have shape ({N}, {N}), got {C_r.shape}")
     C_r = 0.5 * (C_r + C_r.T)
-    S = np.zeros((2 * N, 2 * N))
+    S = np.zeros((2 * N, 2 * N), order="F")
     S[:N, N:] = np.diag(omega)
     S[N:, :N] = -np.diag(omega)
     S[N:, N:] = -C_r
-    s, X = sla.eig(S, overwrite_a=True, check_finite=False)
-    s = s.astype(complex)
-    scale = np.abs(s).max()
+    s, X = eig_top_rows(S, N, overwrite_a=True)  # real eigenvalues and one member (Im s > 0) of each pair
+    del S
     if np.any(s.real > 1e-9 * np.abs(s)):
         raise ParameterError("the damped track model has unstable modes (Re s > 0): check the damping values")
-    imag_tol = 1e-10 * scale
-    upper = s.imag > imag_tol
-    real = np.abs(s.imag) <= imag_tol
-    n_pairs = int(upper.sum())
-    if n_pairs * 2 + int(real.sum()) != 2 * N:  # pragma: no cover - conjugate pairing failed
+    n_real = int(np.count_nonzero(s.imag == 0.0))
+    if 2 * (s.size - n_real) + n_real != 2 * N:  # pragma: no cover - the Schur form always pairs them
         raise RuntimeError("complex eigenvalues are not in conjugate pairs")
-    keep = upper | real
-    s = s[keep]
-    psi = X[:N, keep].astype(complex) / omega[:, None]  # u = Ω⁻¹ x_top
+    psi = X / omega[:, None]  # u = Ω⁻¹ x_top
     # a_n = ψᵀ (C_r + 2 s I) ψ (eq. 5) without the O(N³) product C_r ψ: the second block row of S x = s x reads
     # −Ω² ψ − s C_r ψ = s² ψ, so s ψᵀ C_r ψ = −ψᵀ (Ω² + s²) ψ and a_n = (s² ψᵀψ − ψᵀ Ω² ψ) / s (s ≠ 0: Ω > 0).
     alpha = np.einsum("in,in->n", psi, psi)
     kappa = np.einsum("in,in->n", psi, (omega**2)[:, None] * psi)
     a = (s * s * alpha - kappa) / s
-    weight = np.where(real[keep], 1.0, 2.0)
+    weight = np.where(s.imag == 0.0, 1.0, 2.0)
     order = np.argsort(np.abs(s))
     return ComplexModes(s=s[order], psi=psi[:, order], a=a[order], weight=weight[order])
 

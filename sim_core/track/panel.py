@@ -20,7 +20,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .._validate import ParameterError, array_in_range, require_choice, require_positive
-from ..cache import DiskCache, cache_key
+from ..cache import CanonicalInputs, DiskCache, cache_key
 from .fe import Discretisation, FEModel, assemble
 from .layout import TrackLayout, layout_from_parameters
 from .modal import ModalSettings, complex_modes, reduced_damping, undamped_modes
@@ -158,16 +158,20 @@ class CrossingPanel(ModalTrack):
         self._static_lu = None
         self._basis_arrays: dict[str, np.ndarray] | None = None
         self._ritz_cache: _Reduced | None = None
+        self._inputs_json: CanonicalInputs | None = None
 
     # -- identity and caching ---------------------------------------------------------------------------
-    def _inputs(self) -> dict:
-        inputs = {"layout": self.layout, "discretisation": self.discretisation,
-                  "cutoff": self.modal_settings.cutoff_frequency, "schema": 2}  # fmt: skip
-        if self._basis is None:
-            inputs["basis_frequency"] = self.modal_settings.basis_frequency
-        if self._basis is not None:
-            inputs["reanalysis_basis"] = self._basis._modes_key()
-        return inputs
+    def _inputs(self) -> CanonicalInputs:
+        """Everything the modal results depend on, described once (the panel is immutable)."""
+        if self._inputs_json is None:
+            inputs = {"layout": self.layout, "discretisation": self.discretisation,
+                      "cutoff": self.modal_settings.cutoff_frequency, "schema": 2}  # fmt: skip
+            if self._basis is None:
+                inputs["basis_frequency"] = self.modal_settings.basis_frequency
+            if self._basis is not None:
+                inputs["reanalysis_basis"] = self._basis._modes_key()
+            self._inputs_json = CanonicalInputs(inputs)
+        return self._inputs_json
 
     def _modes_key(self) -> str:
         return cache_key("track-modes", self._inputs())
@@ -179,7 +183,10 @@ class CrossingPanel(ModalTrack):
     @property
     def fe(self) -> FEModel:
         if self._fe is None:
-            self._fe = assemble(self.layout, self.discretisation)
+            if self._basis is not None:  # only the pads differ from the basis panel: no re-assembly
+                self._fe = self._basis.fe.with_pads(self.layout)
+            else:
+                self._fe = assemble(self.layout, self.discretisation)
         return self._fe
 
     @property
@@ -236,7 +243,9 @@ class CrossingPanel(ModalTrack):
                 self._modes = (omega[:n], V[:, :n])
             else:
                 red = self._ritz()
-                self._modes = (red.omega, red.basis @ red.Y)
+                V0, S = red.basis
+                n0 = V0.shape[1]
+                self._modes = (red.omega, V0 @ red.Y[:n0] + S @ red.Y[n0:])
         return self._modes
 
     def _basis_modes(self) -> tuple[np.ndarray, np.ndarray]:
@@ -361,14 +370,14 @@ class _Reduced:
 
     omega (N,) [rad/s]; V_rail (2 n_nodes, N) real mode shapes at the running-rail DOFs; C_reduced (N, N);
     Kinv_rail (2 n_nodes, 2 n_nodes) exact static flexibility at those DOFs; for a Ritz model also the basis
-    T (n_dof, N + q) and the eigenvectors Y with V = T Y.
+    T = [V₀, S] as the pair ``(V₀ (n_dof, N₀), S (n_dof, q))`` and the eigenvectors Y (N₀ + q, N) with V = T Y.
     """
 
     omega: np.ndarray
     V_rail: np.ndarray
     C_reduced: np.ndarray
     Kinv_rail: np.ndarray
-    basis: np.ndarray | None
+    basis: tuple[np.ndarray, np.ndarray] | None
     Y: np.ndarray | None
 
 
@@ -410,7 +419,7 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     V0r = basis._rail_rows(V0)
     if not changed.any():
         n = int(np.searchsorted(omega0, 2 * np.pi * cutoff, side="right"))
-        return _Reduced(omega0[:n], V0r[:, :n], C0r[:n, :n], Kinv0, V0, np.eye(omega0.size)[:, :n])
+        return _Reduced(omega0[:n], V0r[:, :n], C0r[:n, :n], Kinv0, (V0, V0[:, :0]), np.eye(omega0.size)[:, :n])
     dk, dc = dk_all[changed], dc_all[changed]
     B = fe.pad_incidence[:, changed]
     M, K0, C0 = bfe.M, bfe.stiffness(), bfe.damping()
@@ -453,4 +462,5 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
         Sk_rail[ok] = Sk[dofs[ok]]
         core = np.diag(1.0 / dk[kmask]) + B[:, kmask].T @ Sk
         Kinv = Kinv0 - Sk_rail @ np.linalg.solve(core, Sk_rail.T)
-    return _Reduced(np.sqrt(lam[sel]), Tr @ Y, Y.T @ Cr @ Y, Kinv, np.concatenate([V0, S], axis=1), Y)
+    CY = Cr @ Y
+    return _Reduced(np.sqrt(lam[sel]), Tr @ Y, Y.T @ CY, Kinv, (V0, S), Y)

@@ -141,17 +141,42 @@ def moving_green_functions(modal: ModalData, speed: float, x_excitation, duratio
 
     G holds the dynamic (modal) part, which starts at G(x_e, 0) = 0. The quasi-static residual of the truncated
     modes acts instantaneously: a convolution of eq. 8 adds ``modal.residual_compliance(x(t)) · Q(t)``.
+
+    Precision: the compiled kernel sums the modes in float32 arithmetic (1.7× the float64 speed: the sum is
+    bound by SIMD width), on inputs scaled to O(1); the modal coordinates q_n = c_n e^{s_n t} are advanced by
+    q ← q e^{s_n dt} and re-anchored to their exact float64 value every :data:`GREEN_ANCHOR_STEPS` steps, so
+    rounding does not accumulate along the time axis. The result differs from the float64 evaluation
+    (:func:`moving_green_functions_reference`) by ≈ 1e-6 of its peak (test: < 3e-6), far below the
+    modelling and truncation errors (the modal cutoff alone moves the peak by per cent).
     """
     speed, dt, xe, n_t = _validate_moving(modal, speed, x_excitation, duration, dt)
     c = modal.shapes_at(xe) * (modal.weight / modal.a)  # (n_e, m)
+    scale_w = _max_abs(modal.w)
+    scale_theta = _max_abs(modal.theta)
+    scale_c = _max_abs(c)
+    c = c / scale_c
+    n_anchor = (n_t - 1) // GREEN_ANCHOR_STEPS + 1
+    anchor = np.exp(np.outer(np.arange(n_anchor) * (GREEN_ANCHOR_STEPS * dt), modal.s))  # (n_anchor, m)
     z = np.exp(modal.s * dt)
+    f32 = np.float32
     G = _green_kernel(
-        modal.x, np.ascontiguousarray(modal.w.real), np.ascontiguousarray(modal.w.imag),
-        np.ascontiguousarray(modal.theta.real), np.ascontiguousarray(modal.theta.imag),
-        xe, speed * dt, n_t, np.ascontiguousarray(c.real), np.ascontiguousarray(c.imag),
-        np.ascontiguousarray(z.real), np.ascontiguousarray(z.imag),
+        modal.x, (modal.w.real / scale_w).astype(f32), (modal.w.imag / scale_w).astype(f32),
+        (modal.theta.real / scale_theta).astype(f32), (modal.theta.imag / scale_theta).astype(f32),
+        scale_theta / scale_w, xe, speed * dt, n_t, np.ascontiguousarray(c.real), np.ascontiguousarray(c.imag),
+        z.real.astype(f32), z.imag.astype(f32), np.ascontiguousarray(anchor.real), np.ascontiguousarray(anchor.imag),
+        GREEN_ANCHOR_STEPS,
     )  # fmt: skip
+    G *= scale_w * scale_c
     return check_output_finite("moving Green's functions", G)
+
+
+GREEN_ANCHOR_STEPS = 128
+"""Steps between exact re-anchorings of the modal coordinates in the float32 Green's-function kernel."""
+
+
+def _max_abs(a: np.ndarray) -> float:
+    m = float(np.max(np.abs(a))) if a.size else 0.0
+    return m if m > 0.0 and math.isfinite(m) else 1.0
 
 
 def moving_green_functions_reference(
@@ -170,22 +195,33 @@ def moving_green_functions_reference(
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def _green_kernel(xn, wr, wi, tr, ti, xe, step, n_t, cr, ci, zr, zi):  # pragma: no cover - compiled
+def _green_kernel(xn, wr, wi, tr, ti, theta_ratio, xe, step, n_t, cr, ci, zr, zi, ar, ai,
+                  anchor_steps):  # pragma: no cover - compiled
+    """G[e, i] = Re Σ_n λ_n(xe[e] + step·i) q_n(e, i), q_n(e, i) = c[e, n] z_n^i; shapes and z in float32."""
     n_e = xe.size
     m = zr.size
     n_nodes = xn.size
     G = np.empty((n_e, n_t))
     for e in numba.prange(n_e):
-        qr = cr[e].copy()
-        qi = ci[e].copy()
+        qr = np.empty(m, dtype=np.float32)
+        qi = np.empty(m, dtype=np.float32)
         el = 0
         for i in range(n_t):
+            if i % anchor_steps == 0:  # exact q_n = c_n z_n^i (float64), then float32 steps
+                k = i // anchor_steps
+                for n in range(m):
+                    qr[n] = cr[e, n] * ar[k, n] - ci[e, n] * ai[k, n]
+                    qi[n] = cr[e, n] * ai[k, n] + ci[e, n] * ar[k, n]
             p = xe[e] + step * i
             while el < n_nodes - 2 and p > xn[el + 1]:
                 el += 1
             L = xn[el + 1] - xn[el]
-            n0, n1, n2, n3 = hermite_weights(min((p - xn[el]) / L, 1.0), L)
-            acc = 0.0
+            h0, h1, h2, h3 = hermite_weights(min((p - xn[el]) / L, 1.0), L)
+            n0 = np.float32(h0)
+            n1 = np.float32(h1 * theta_ratio)
+            n2 = np.float32(h2)
+            n3 = np.float32(h3 * theta_ratio)
+            acc = np.float32(0.0)
             for n in range(m):
                 lr = n0 * wr[el, n] + n1 * tr[el, n] + n2 * wr[el + 1, n] + n3 * tr[el + 1, n]
                 li = n0 * wi[el, n] + n1 * ti[el, n] + n2 * wi[el + 1, n] + n3 * ti[el + 1, n]

@@ -71,3 +71,21 @@ def test_location_from_environment(monkeypatch, tmp_path):
     disabled = DiskCache()
     assert not disabled.enabled and disabled.store("k", "x", {"a": np.ones(1)}) is None
     assert disabled.load("k", "x") is None
+
+
+def test_precomputed_canonical_inputs_give_the_same_key():
+    # CrossingPanel describes its inputs once (CanonicalInputs) and keys every entry from that description; the key
+    # is the hash of the canonical JSON payload, whichever way it is built
+    import hashlib
+    import json
+
+    from sim_core.cache import CACHE_FORMAT_VERSION, CanonicalInputs, to_jsonable
+    from sim_core.track import layout_from_parameters
+
+    inputs = {"layout": layout_from_parameters(PanelParameters()), "x": np.linspace(0, 1, 5), "inf": float("inf")}
+    payload = {"kind": "k", "inputs": to_jsonable(inputs), "version": sim_core.__version__,
+               "format": CACHE_FORMAT_VERSION}  # fmt: skip
+    expected = hashlib.sha256(json.dumps(payload, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+    assert cache_key("k", inputs) == expected
+    assert cache_key("k", CanonicalInputs(inputs)) == expected
+    assert cache_key("other", CanonicalInputs(inputs)) != expected

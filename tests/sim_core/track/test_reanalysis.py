@@ -66,9 +66,8 @@ def test_ritz_static_vectors_are_orthonormal_to_the_basis_modes(zoned):
     re = zoned.with_pad_stiffness({"z1": 60e6, "z3": 400e6})
     red = re._ritz()
     omega0, V0 = zoned._basis_modes()
-    T = red.basis
-    N0 = omega0.size
-    S = T[:, N0:]
+    V0_basis, S = red.basis
+    assert V0_basis is V0
     M, K0 = zoned.fe.M, zoned.fe.stiffness()
     assert S.shape[1] > 0
     assert np.abs(V0.T @ (M @ S)).max() < 1e-12
@@ -133,3 +132,19 @@ def test_default_panel_reanalysis_within_one_percent(k):
     assert static_total < 1e-9
     assert static_modal < 0.01
     assert peak < 0.01
+
+
+def test_reanalysed_panel_reuses_the_structural_matrices_and_equals_a_fresh_assembly(zoned):
+    from sim_core.track.fe import assemble
+
+    re = zoned.with_pad_stiffness({"z2": 70e6, "z4": 300e6})
+    fresh = assemble(re.layout, re.discretisation)
+    assert re.fe.K_struct is zoned.fe.K_struct and re.fe.M is zoned.fe.M
+    for a, b in ((re.fe.stiffness(), fresh.stiffness()), (re.fe.damping(), fresh.damping()), (re.fe.M, fresh.M)):
+        assert abs(a - b).max() == 0.0
+    assert np.array_equal(re.fe.pad_stiffness, fresh.pad_stiffness)
+    assert np.array_equal(re.fe.seat_zone, fresh.seat_zone)
+    assert np.array_equal(re.fe.dof_x, fresh.dof_x)
+    other = CrossingPanel(PanelParameters(geometry=SMALL_GEOMETRY), modal=SMALL_MODAL)
+    with pytest.raises(ParameterError, match="same rail seats"):
+        zoned.fe.with_pads(other.layout)

@@ -139,8 +139,25 @@ def test_moving_green_function_kernel_matches_numpy_reference(panel):
     xe = np.array([40.0, 44.44, 47.2, 51.3])
     G = R.moving_green_functions(md, 100 / 3.6, xe, 0.08, 1e-4)
     G_ref = R.moving_green_functions_reference(md, 100 / 3.6, xe, 0.08, 1e-4)
-    assert np.abs(G - G_ref).max() < 1e-10 * np.abs(G_ref).max()
-    assert np.all(G[:, 0] == pytest.approx(0.0, abs=1e-12 * np.abs(G).max()))  # displacement starts at zero
+    # float32 kernel: ≈ 1e-6 of the peak (a wrong mode, weight or interpolation would be ≥ 1e-3)
+    assert np.abs(G - G_ref).max() < 3e-6 * np.abs(G_ref).max()
+    assert np.all(G[:, 0] == pytest.approx(0.0, abs=3e-6 * np.abs(G).max()))  # displacement starts at zero
+    assert np.all(G_ref[:, 0] == pytest.approx(0.0, abs=1e-12 * np.abs(G_ref).max()))
+
+
+def test_moving_green_function_kernel_does_not_accumulate_rounding_over_long_durations(panel):
+    # 5000 steps: the float32 recursion is re-anchored every GREEN_ANCHOR_STEPS steps, so the late samples are as
+    # accurate as the early ones (without re-anchoring the error grows with the step count)
+    md = panel.modal_data
+    xe = np.array([42.0, 47.2])
+    dt, duration = 2e-5, 0.1
+    G = R.moving_green_functions(md, 30.0, xe, duration, dt)
+    G_ref = R.moving_green_functions_reference(md, 30.0, xe, duration, dt)
+    assert G.shape[1] > 20 * R.GREEN_ANCHOR_STEPS
+    err = np.abs(G - G_ref)
+    assert err.max() < 3e-6 * np.abs(G_ref).max()
+    late = G.shape[1] // 2
+    assert err[:, late:].max() < 3e-6 * np.abs(G_ref[:, late:]).max()
 
 
 def test_moving_green_function_is_the_impulse_response_at_the_moving_point(panel):
@@ -149,7 +166,7 @@ def test_moving_green_function_is_the_impulse_response_at_the_moving_point(panel
     G = panel.moving_green_functions(v, [45.0], 0.05, dt)[0]
     for k in (50, 150, 400):
         t, h = panel.impulse_response(45.0, 45.0 + v * k * dt, k * dt, dt, method="modal")
-        assert G[k] == pytest.approx(h[-1], rel=1e-9, abs=1e-12 * np.abs(G).max())
+        assert G[k] == pytest.approx(h[-1], rel=1e-9, abs=3e-6 * np.abs(G).max())  # float32 kernel
 
 
 def test_green_functions_are_cached(panel, monkeypatch):

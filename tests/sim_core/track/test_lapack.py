@@ -1,0 +1,112 @@
+"""The complex-mode eigen-solver (direct LAPACK steps + compiled Schur eigenvectors) against scipy's ``eig``."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from sim_core.track._lapack import eig_top_rows
+
+
+def _upper_half(w: np.ndarray) -> np.ndarray:
+    return np.sort_complex(w[w.imag >= 0.0])
+
+
+def _residual(S: np.ndarray, w: np.ndarray, X: np.ndarray) -> float:
+    """max_j ‖S x_j − w_j x_j‖ / (‖S‖ ‖x_j‖) (needs all rows of X)."""
+    r = S @ X - X * w
+    scale = max(np.linalg.norm(S, 2), 1.0)
+    return float((np.linalg.norm(r, axis=0) / (scale * np.linalg.norm(X, axis=0))).max())
+
+
+def _damped_state_matrix(rng, N: int) -> np.ndarray:
+    """S = [[0, Ω], [−Ω, −C]] of a random non-proportionally damped system (the complex-mode stage's matrix)."""
+    omega = np.sort(rng.uniform(10.0, 1000.0, N))
+    G = rng.standard_normal((N, N))
+    C = G @ G.T * (40.0 / N) + np.diag(rng.uniform(0.0, 50.0, N))
+    S = np.zeros((2 * N, 2 * N))
+    S[:N, N:] = np.diag(omega)
+    S[N:, :N] = -np.diag(omega)
+    S[N:, N:] = -C
+    return S
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 60, 201])
+def test_random_matrices_match_scipy_eig(n):
+    rng = np.random.default_rng(n)
+    S = rng.standard_normal((n, n))
+    w, X = eig_top_rows(S, n)
+    w_ref = sla.eigvals(S)
+    # one eigenvalue per conjugate pair plus the real ones, each exactly once
+    assert w.size == np.count_nonzero(w_ref.imag >= 0.0)
+    assert np.all(w.imag >= 0.0)
+    assert np.allclose(np.sort_complex(w), _upper_half(w_ref), atol=1e-12 * np.abs(w_ref).max())
+    assert _residual(S, w, X) < 1e-13
+
+
+def test_top_rows_are_the_leading_rows_of_the_full_eigenvectors():
+    S = _damped_state_matrix(np.random.default_rng(3), 120)
+    n = S.shape[0]
+    w_full, X_full = eig_top_rows(S, n)
+    w, X = eig_top_rows(S, n // 2)
+    assert np.array_equal(w, w_full)
+    assert np.allclose(X, X_full[: n // 2], rtol=0, atol=1e-12 * np.abs(X_full).max())
+
+
+def test_damped_state_matrix_eigenvectors_equal_scipy_up_to_scale():
+    S = _damped_state_matrix(np.random.default_rng(7), 150)
+    N = S.shape[0] // 2
+    w, X = eig_top_rows(S, N)
+    w_ref, X_ref = sla.eig(S)
+    for j in range(0, w.size, 7):
+        k = int(np.argmin(np.abs(w_ref - w[j])))
+        assert abs(w_ref[k] - w[j]) < 1e-12 * abs(w[j])
+        a, b = X[:, j], X_ref[:N, k]
+        c = np.vdot(b, a) / np.vdot(b, b)  # the complex scale between the two
+        assert np.linalg.norm(a - c * b) < 1e-10 * np.linalg.norm(a)
+    assert np.all(np.isfinite(X))
+
+
+@pytest.mark.parametrize(
+    "S",
+    [
+        np.zeros((5, 5)),  # every eigenvalue 0: pivots perturbed, no division by zero
+        np.eye(4) * 3.0,  # repeated eigenvalue
+        np.array([[2.0, 1.0], [0.0, 2.0]]),  # defective (Jordan block)
+        np.diag([1.0, 1.0, 2.0, 2.0]) + np.diag([0.0, 0.0, 0.0], 1),
+        np.array([[0.0, 1.0], [-1.0, 0.0]]),  # a single conjugate pair ±i
+    ],
+)
+def test_degenerate_and_extreme_matrices_give_finite_eigenpairs(S):
+    n = S.shape[0]
+    w, X = eig_top_rows(S, n)
+    assert np.all(np.isfinite(w)) and np.all(np.isfinite(X))
+    assert np.all(np.linalg.norm(X, axis=0) > 0)
+    assert np.allclose(np.sort_complex(w), _upper_half(sla.eigvals(S)), atol=1e-10 * max(1.0, np.abs(S).max()))
+    assert _residual(S, w, X) < 1e-12
+
+
+def test_extreme_scale():
+    # a ± i with a = 1e150 (scipy's balanced eig returns 1.5e138 here; the unbalanced iteration is exact)
+    w, X = eig_top_rows(np.array([[1e150, 1.0], [-1.0, 1e150]]), 2)
+    assert w[0] == pytest.approx(1e150 + 1j, rel=1e-15)
+    assert np.all(np.isfinite(X))
+
+
+def test_clustered_eigenvalues_do_not_overflow():
+    # upper triangular with nearly equal diagonal and unit coupling: back-substitution grows like (1/δ)^k, the
+    # overflow guard rescales instead of returning inf/NaN
+    n = 80
+    T = np.triu(np.ones((n, n)), 1) + np.diag(1.0 + 1e-13 * np.arange(n))
+    w, X = eig_top_rows(T, n)
+    assert np.all(np.isfinite(X))
+    assert np.all(np.abs(X).max(axis=0) <= 1.0 + 1e-12)  # normalised: largest component of magnitude ~1
+    assert np.all(np.linalg.norm(X, axis=0) > 0)
+
+
+def test_bad_shapes_raise():
+    with pytest.raises(ValueError, match="square"):
+        eig_top_rows(np.zeros((3, 4)), 2)
+    with pytest.raises(ValueError, match="n_rows"):
+        eig_top_rows(np.zeros((3, 3)), 4)
+    with pytest.raises(ValueError, match="NaN"):
+        eig_top_rows(np.full((3, 3), np.nan), 2)
