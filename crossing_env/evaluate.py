@@ -74,7 +74,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from sim_core._validate import ParameterError, require_finite, require_in_range, require_nonnegative, require_positive
-from sim_core.contact.table import BoundedCache
+from sim_core.cache import BoundedCache
 from sim_core.fidelity import FIDELITY, Fidelity, resolve_fidelity
 from sim_core.geometry import HeightDesign, Manufacturability, default_wing_zone
 from sim_core.interaction import REFERENCE_PAD_STIFFNESS, WHEEL_NAMES, Scenario, SimulationResult, Simulator

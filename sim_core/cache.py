@@ -70,6 +70,21 @@ def to_jsonable(obj: Any) -> Any:
     raise TypeError(f"cannot describe {type(obj).__name__} for a cache key")
 
 
+class BoundedCache(dict):
+    """A dict that forgets its oldest entries beyond ``max_entries`` (insertion order)."""
+
+    def __init__(self, max_entries: int = 20000):
+        super().__init__()
+        self.max_entries = max_entries
+
+    def __setitem__(self, key, value):
+        if key in self:
+            super().__delitem__(key)
+        super().__setitem__(key, value)
+        while len(self) > self.max_entries:
+            super().__delitem__(next(iter(self)))
+
+
 class CanonicalInputs:
     """Inputs described once in canonical JSON, for an object whose entries of several kinds share them (the
     description of a track layout with a few hundred rail seats takes ~30 ms; hashing it again, < 1 ms)."""

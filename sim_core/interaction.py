@@ -28,20 +28,20 @@ import dataclasses
 import hashlib
 import json
 import math
-from time import perf_counter as _clock
 from dataclasses import dataclass, field
 from pathlib import Path
+from time import perf_counter as _clock
 from typing import Any, Sequence
 
 import numpy as np
 
 from ._progress import progress_bar
-from ._validate import ParameterError, require_finite, require_in_range
-from .cache import to_jsonable
-from .contact import solve_normal
-from .contact.table import BoundedCache, ContactTable, gap_key
-from .convolution import GreenRailConvolution, ModalRailConvolution, WheelConvolution
 from ._threads import single_threaded_blas
+from ._validate import ParameterError, require_finite, require_in_range
+from .cache import BoundedCache, to_jsonable
+from .contact import solve_normal
+from .contact.table import ContactTable, gap_key
+from .convolution import GreenRailConvolution, ModalRailConvolution, WheelConvolution
 from .fidelity import FIDELITY, Fidelity, resolve_fidelity
 from .geometry import (
     ContactGap,

@@ -37,21 +37,6 @@ def gap_key(gap: np.ndarray, dx: float, dy: float, labels: np.ndarray | None = N
     return h.hexdigest()
 
 
-class BoundedCache(dict):
-    """A dict that forgets its oldest entries beyond ``max_entries`` (insertion order)."""
-
-    def __init__(self, max_entries: int = 20000):
-        super().__init__()
-        self.max_entries = max_entries
-
-    def __setitem__(self, key, value):
-        if key in self:
-            super().__delitem__(key)
-        super().__setitem__(key, value)
-        while len(self) > self.max_entries:
-            super().__delitem__(next(iter(self)))
-
-
 class ContactTable:
     """Q(δ) and friends for one gap, tabulated on ``n_nodes`` approaches up to ``max_approach`` [m].
 

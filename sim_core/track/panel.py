@@ -20,16 +20,17 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from .._validate import ParameterError, array_in_range, require_choice, require_positive
-from ..cache import CanonicalInputs, DiskCache, cache_key
+from ..cache import BoundedCache, CanonicalInputs, DiskCache, cache_key
+from . import response
 from .fe import Discretisation, FEModel, assemble
 from .layout import TrackLayout, layout_from_parameters
 from .modal import ModalSettings, complex_modes, reduced_damping, undamped_modes
 from .modal_data import ModalData, load_modal_data
 from .parameters import PanelParameters, RailPad
-from . import response
 
 DEFAULT_GREEN_DURATION = 0.1  # s: response point travels 2.8 m at 100 km/h; the response has decayed
 DEFAULT_GREEN_DT = 1.0e-4  # s: Nyquist 5 kHz, well above the 1 kHz modal cutoff
+RITZ_SETUPS_KEPT = 2  # pad sets whose re-analysis set-up a basis panel keeps (≈ 70 MB each at 750 Hz, all pads)
 
 
 def default_excitation_positions(x_tcp: float = 47.2, before: float = 10.0, length: float = 20.0,
@@ -159,6 +160,7 @@ class CrossingPanel(ModalTrack):
         self._basis_arrays: dict[str, np.ndarray] | None = None
         self._ritz_cache: _Reduced | None = None
         self._inputs_json: CanonicalInputs | None = None
+        self._ritz_setups: BoundedCache = BoundedCache(RITZ_SETUPS_KEPT)
 
     # -- identity and caching ---------------------------------------------------------------------------
     def _inputs(self) -> CanonicalInputs:
@@ -292,6 +294,16 @@ class CrossingPanel(ModalTrack):
         Cr = self._basis_arrays["C_reduced"][:n, :n]
         return _Reduced(omega, self._rail_rows(V), Cr, self._basis_arrays["Kinv_rail"], None, None)
 
+    def _ritz_setup(self, changed: np.ndarray) -> "_RitzSetup":
+        """The stiffness-independent part of re-analysing the pads ``changed`` of this (basis) panel, kept for
+        the next re-analysis of the same pads (at most :data:`RITZ_SETUPS_KEPT` pad sets)."""
+        key = np.asarray(changed, dtype=bool).tobytes()
+        setup = self._ritz_setups.get(key)
+        if setup is None:
+            setup = _ritz_setup(self, np.asarray(changed, dtype=bool))
+            self._ritz_setups[key] = setup
+        return setup
+
     def _ritz(self) -> "_Reduced":
         if self._ritz_cache is None:
             self._ritz_cache = _ritz_reanalysis(self._basis, self.fe, self.modal_settings.cutoff_frequency)
@@ -394,34 +406,33 @@ def _transpose_times(B, X: np.ndarray) -> np.ndarray:
     return out
 
 
-def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduced:
-    """Reduced model of a panel whose pads differ from ``basis``, without a new sparse eigen-solution.
+@dataclasses.dataclass
+class _RitzSetup:
+    """The stiffness-independent part of a pad re-analysis for one set P of changed pads: the Ritz basis
+    T = [V₀, S] and the basis panel's matrices reduced to it. It depends on the basis panel and on *which* pads
+    change only, so every stiffness of those pads reuses it (:meth:`CrossingPanel._ritz_setup`).
 
-    Rayleigh–Ritz on T = [V₀, S]: the basis panel's modes V₀ plus the static pad-load vectors
-    S = K₀⁻¹ B_P of the changed pads P (B_P: their relative-displacement vectors), M-orthonormalised. With
-    K = K₀ + B_P ΔK B_Pᵀ the subspace contains the exact static response to any change of those pads
-    (Woodbury identity). The reduced matrices are assembled blockwise from quantities of the basis
-    (Vᵀ₀K₀V₀ = Ω₀², Vᵀ₀C₀V₀ = C_r0, Vᵀ₀K₀S = Ω₀² Vᵀ₀MS = 0), and the exact static flexibility on the rail
-    follows from Woodbury:
-    K⁻¹ = K₀⁻¹ − S (ΔK⁻¹ + B_Pᵀ S)⁻¹ Sᵀ.
+    S_raw = K₀⁻¹ B_P (n_dof, p); S (n_dof, q) the M-orthonormalised static vectors; BT = B_Pᵀ T (p, N₀ + q);
+    BS_raw = B_Pᵀ K₀⁻¹ B_P (p, p); Kr0 = Tᵀ K₀ T, Cr0 = Tᵀ C₀ T (N₀ + q, N₀ + q); Tr, S_raw_rail: T and S_raw
+    at the running-rail DOFs.
     """
+
+    S_raw: np.ndarray
+    S: np.ndarray
+    BT: np.ndarray
+    BS_raw: np.ndarray
+    Kr0: np.ndarray
+    Cr0: np.ndarray
+    Tr: np.ndarray
+    S_raw_rail: np.ndarray
+
+
+def _ritz_setup(basis: CrossingPanel, changed: np.ndarray) -> _RitzSetup:
+    """:class:`_RitzSetup` of the pads ``changed`` (boolean mask over the seats) of ``basis``."""
     omega0, V0 = basis._basis_modes()
     C0r = basis._basis_arrays["C_reduced"]
-    Kinv0 = basis._basis_arrays["Kinv_rail"]
     bfe = basis.fe
-    if bfe.n_dof != fe.n_dof or bfe.pad_incidence.shape != fe.pad_incidence.shape:
-        raise ParameterError("pad re-analysis needs a basis panel with the same structure (only pads may differ)")
-    dk_all = fe.pad_stiffness - bfe.pad_stiffness
-    dc_all = fe.pad_damping - bfe.pad_damping
-    changed = (dk_all != 0) | (dc_all != 0)
-    dofs = basis._rail_dofs()
-    ok = dofs >= 0
-    V0r = basis._rail_rows(V0)
-    if not changed.any():
-        n = int(np.searchsorted(omega0, 2 * np.pi * cutoff, side="right"))
-        return _Reduced(omega0[:n], V0r[:, :n], C0r[:n, :n], Kinv0, (V0, V0[:, :0]), np.eye(omega0.size)[:, :n])
-    dk, dc = dk_all[changed], dc_all[changed]
-    B = fe.pad_incidence[:, changed]
+    B = bfe.pad_incidence[:, changed]
     M, K0, C0 = bfe.M, bfe.stiffness(), bfe.damping()
     S_raw = basis._lu().solve(B.toarray())
     BV0 = _transpose_times(B, V0)  # B_Pᵀ V₀ (p, N)
@@ -444,23 +455,56 @@ def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduc
     Cr[:N, :N] = C0r
     Cr[:N, N:] = V0.T @ CS
     Cr[N:, N:] = S.T @ CS
-    BT = np.concatenate([BV0, B.T @ S], axis=1)  # (p, N + q)
     Cr[N:, :N] = Cr[:N, N:].T
-    Kr += BT.T @ (dk[:, None] * BT)
-    Cr += BT.T @ (dc[:, None] * BT)
+    dofs = basis._rail_dofs()
+    ok = dofs >= 0
+    Tr = np.concatenate([basis._rail_rows(V0), np.zeros((dofs.size, q))], axis=1)
+    Tr[ok, N:] = S[dofs[ok]]
+    S_raw_rail = np.zeros((dofs.size, S_raw.shape[1]))
+    S_raw_rail[ok] = S_raw[dofs[ok]]
+    return _RitzSetup(S_raw=S_raw, S=S, BT=np.concatenate([BV0, B.T @ S], axis=1), BS_raw=B.T @ S_raw, Kr0=Kr,
+                      Cr0=Cr, Tr=Tr, S_raw_rail=S_raw_rail)  # fmt: skip
+
+
+def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduced:
+    """Reduced model of a panel whose pads differ from ``basis``, without a new sparse eigen-solution.
+
+    Rayleigh–Ritz on T = [V₀, S]: the basis panel's modes V₀ plus the static pad-load vectors
+    S = K₀⁻¹ B_P of the changed pads P (B_P: their relative-displacement vectors), M-orthonormalised. With
+    K = K₀ + B_P ΔK B_Pᵀ the subspace contains the exact static response to any change of those pads
+    (Woodbury identity). The reduced matrices are assembled blockwise from quantities of the basis
+    (Vᵀ₀K₀V₀ = Ω₀², Vᵀ₀C₀V₀ = C_r0, Vᵀ₀K₀S = Ω₀² Vᵀ₀MS = 0; :class:`_RitzSetup`, shared by all stiffnesses of
+    the same pads) plus the pads' change Tᵀ B_P ΔK B_Pᵀ T, and the exact static flexibility on the rail
+    follows from Woodbury:
+    K⁻¹ = K₀⁻¹ − S (ΔK⁻¹ + B_Pᵀ S)⁻¹ Sᵀ.
+    """
+    omega0, V0 = basis._basis_modes()
+    C0r = basis._basis_arrays["C_reduced"]
+    Kinv0 = basis._basis_arrays["Kinv_rail"]
+    bfe = basis.fe
+    if bfe.n_dof != fe.n_dof or bfe.pad_incidence.shape != fe.pad_incidence.shape:
+        raise ParameterError("pad re-analysis needs a basis panel with the same structure (only pads may differ)")
+    dk_all = fe.pad_stiffness - bfe.pad_stiffness
+    dc_all = fe.pad_damping - bfe.pad_damping
+    changed = (dk_all != 0) | (dc_all != 0)
+    if not changed.any():
+        n = int(np.searchsorted(omega0, 2 * np.pi * cutoff, side="right"))
+        V0r = basis._rail_rows(V0)
+        return _Reduced(omega0[:n], V0r[:, :n], C0r[:n, :n], Kinv0, (V0, V0[:, :0]), np.eye(omega0.size)[:, :n])
+    setup = basis._ritz_setup(changed)
+    dk, dc = dk_all[changed], dc_all[changed]
+    BT = setup.BT
+    Kr = setup.Kr0 + BT.T @ (dk[:, None] * BT)
+    Cr = setup.Cr0 + BT.T @ (dc[:, None] * BT)
     lam, Y = sla.eigh(0.5 * (Kr + Kr.T))
     sel = (lam > 0) & (lam <= (2 * np.pi * cutoff) ** 2)
     Y = Y[:, sel]
-    Tr = np.concatenate([V0r, np.zeros((dofs.size, q))], axis=1)
-    Tr[ok, N:] = S[dofs[ok]]
     # Exact static flexibility on the rail by Woodbury (only pads whose stiffness changed enter).
     Kinv = Kinv0
     kmask = dk != 0
     if kmask.any():
-        Sk = S_raw[:, kmask]
-        Sk_rail = np.zeros((dofs.size, Sk.shape[1]))
-        Sk_rail[ok] = Sk[dofs[ok]]
-        core = np.diag(1.0 / dk[kmask]) + B[:, kmask].T @ Sk
+        Sk_rail = setup.S_raw_rail[:, kmask]
+        core = np.diag(1.0 / dk[kmask]) + setup.BS_raw[np.ix_(kmask, kmask)]
         Kinv = Kinv0 - Sk_rail @ np.linalg.solve(core, Sk_rail.T)
     CY = Cr @ Y
-    return _Reduced(np.sqrt(lam[sel]), Tr @ Y, Y.T @ CY, Kinv, (V0, S), Y)
+    return _Reduced(np.sqrt(lam[sel]), setup.Tr @ Y, Y.T @ CY, Kinv, (V0, setup.S), Y)

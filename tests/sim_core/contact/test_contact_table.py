@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from sim_core._validate import ParameterError
+from sim_core.cache import BoundedCache
 from sim_core.contact import solve_normal
-from sim_core.contact.table import BoundedCache, ContactTable, gap_key
+from sim_core.contact.table import ContactTable, gap_key
 
 
 def _gap(two=False):

@@ -148,3 +148,27 @@ def test_reanalysed_panel_reuses_the_structural_matrices_and_equals_a_fresh_asse
     other = CrossingPanel(PanelParameters(geometry=SMALL_GEOMETRY), modal=SMALL_MODAL)
     with pytest.raises(ParameterError, match="same rail seats"):
         zoned.fe.with_pads(other.layout)
+
+
+def test_ritz_setup_is_shared_by_every_stiffness_of_the_same_pads_and_changes_nothing(monkeypatch):
+    from sim_core.track import panel as panel_mod
+
+    def fresh():
+        p = CrossingPanel(PanelParameters(geometry=SMALL_GEOMETRY, pad_zones=FOUR_ZONES), modal=SMALL_MODAL)
+        p.modal_data
+        return p
+
+    calls = []
+    real = panel_mod._ritz_setup
+    monkeypatch.setattr(panel_mod, "_ritz_setup", lambda basis, changed: calls.append(changed.sum()) or real(basis, changed))
+    basis = fresh()
+    a = basis.with_pad_stiffness({"z2": 70e6, "z3": 300e6})
+    b = basis.with_pad_stiffness({"z2": 200e6, "z3": 90e6})  # same pads, other stiffness: set-up reused
+    a.modal_data, b.modal_data
+    assert len(calls) == 1
+    basis.with_pad_stiffness({"z1": 70e6}).modal_data  # other pads: a new set-up
+    assert len(calls) == 2
+    # a re-analysis from a reused set-up equals one from a fresh basis panel, bit for bit
+    b_fresh = fresh().with_pad_stiffness({"z2": 200e6, "z3": 90e6})
+    for name in ("s", "a", "w", "theta"):
+        assert np.array_equal(getattr(b.modal_data, name), getattr(b_fresh.modal_data, name))
