@@ -225,20 +225,9 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
                     u22 = b22 - f * b12
                     if _abs1(u22) < smin[cc]:
                         u22 = complex(smin[cc], 0.0)
-                    y2 = y2 - f * y1
-                    scale = _protect(y2, u22, big)
-                    if scale != 1.0:
-                        _rescale(Yr, Yi, rr, ri, c, cc, j + 1, scale)
-                        y1 *= scale
-                        y2 *= scale
-                    x2 = y2 / u22
-                    y1 = y1 - b12 * x2
-                    scale = _protect(y1, b11, big)
-                    if scale != 1.0:
-                        _rescale(Yr, Yi, rr, ri, c, cc, j + 1, scale)
-                        x2 *= scale
-                        y1 *= scale
-                    x1 = y1 / b11
+                    x2, scale = _divide_scaled(y2 - f * y1, u22, big, Yr, Yi, rr, ri, c, cc, j + 1)
+                    x1, scale = _divide_scaled(y1 * scale - b12 * x2, b11, big, Yr, Yi, rr, ri, c, cc, j + 1)
+                    x2 *= scale
                     Yr[j0, c] = x1.real
                     Yi[j0, c] = x1.imag
                     Yr[j, c] = x2.real
@@ -251,12 +240,7 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
                     d = T[j, j] - lam
                     if _abs1(d) < smin[cc]:
                         d = complex(smin[cc], 0.0)
-                    y = complex(rr[cc, j], ri[cc, j])
-                    scale = _protect(y, d, big)
-                    if scale != 1.0:
-                        _rescale(Yr, Yi, rr, ri, c, cc, j + 1, scale)
-                        y *= scale
-                    x = y / d
+                    x, scale = _divide_scaled(complex(rr[cc, j], ri[cc, j]), d, big, Yr, Yi, rr, ri, c, cc, j + 1)
                     Yr[j, c] = x.real
                     Yi[j, c] = x.imag
                     xr, xi = x.real, x.imag
@@ -275,13 +259,16 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _protect(y, d, big):  # pragma: no cover - compiled
-    """A factor ≤ 1 that keeps |y / d| ≤ big (LAPACK's overflow guard in the back-substitution)."""
+def _divide_scaled(y, d, big, Yr, Yi, rr, ri, c, cc, row_from):  # pragma: no cover - compiled
+    """x = s y / d with s ≤ 1 chosen so that |x| ≤ big (LAPACK's overflow guard in the back-substitution); when
+    s < 1 eigenvector ``c`` is rescaled by s too (:func:`_rescale`). Returns ``(x, s)``."""
     ay = _abs1(y)
     ad = _abs1(d)
+    scale = 1.0
     if ad < 1.0 and ay > ad * big:
-        return (ad * big) / ay
-    return 1.0
+        scale = (ad * big) / ay
+        _rescale(Yr, Yi, rr, ri, c, cc, row_from, scale)
+    return (y * scale) / d, scale
 
 
 @numba.njit(cache=True)
