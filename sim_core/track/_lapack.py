@@ -13,7 +13,12 @@ so :func:`eig_top_rows` runs ``dgeev``'s steps itself and carries only those row
    of which the first ``n_rows`` rows are a few matrix products.
 
 No balancing (``dgeev`` balances first): the caller's matrix is already scaled (state ``[Ω u; u̇]``). The
-result agrees with ``scipy.linalg.eig`` to rounding (test). ``dormhr`` and ``dlaqr0`` are not wrapped by
+result agrees with ``scipy.linalg.eig`` to rounding (test) for such matrices; for badly balanced ones (graded,
+or a permuted triangular matrix) the eigenpairs are still backward stable (residual ~ eps ‖S‖), but the
+eigenvalues only as accurate as the unbalanced matrix's conditioning allows. Matrices with extreme entries are
+scaled as ``dgeev`` does. ``IHIZ = n_rows < IHI`` is outside ``dlaqr0``'s documented ``IHI ≤ IHIZ ≤ N``; the
+reference implementation (which scipy's OpenBLAS carries) only touches rows ``ILOZ … IHIZ`` of Z (test: the top
+rows equal the leading rows of the full solution). ``dormhr`` and ``dlaqr0`` are not wrapped by
 ``scipy.linalg.lapack``; they are called through ``scipy.linalg.cython_lapack``'s exported C functions
 (the LAPACK scipy itself links), with LAPACK's 32-bit integers.
 """
@@ -22,10 +27,16 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 
 import numba
 import numpy as np
 import scipy.linalg.lapack as lapack
+
+# dgeev's range for the largest entry, sqrt(safe minimum) / precision (6.7e-139) and its inverse: outside it,
+# the matrix is scaled first
+_SMLNUM = math.sqrt(np.finfo(float).tiny) / np.finfo(float).eps
+_BIGNUM = 1.0 / _SMLNUM
 
 _int_p = ctypes.POINTER(ctypes.c_int)
 _dbl_p = ctypes.POINTER(ctypes.c_double)
@@ -75,11 +86,19 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
     n = S.shape[0]
     if S.ndim != 2 or S.shape[1] != n or not 1 <= n_rows <= n:
         raise ValueError(f"need a square matrix and 1 <= n_rows <= n, got shape {S.shape}, n_rows {n_rows}")
-    if not np.all(np.isfinite(S)):
+    anrm = float(np.max(np.abs(S)))
+    if not math.isfinite(anrm):
         raise ValueError("the matrix has NaN or infinite entries")
     if n == 1:
         return S[0, :1].astype(complex), np.ones((1, 1), dtype=complex)
     H = S if overwrite_a and S.flags.f_contiguous else np.array(S, order="F")
+    # as dgeev: a matrix whose largest entry is outside [_SMLNUM, _BIGNUM] is scaled first (the QR iteration's
+    # negligibility tests are absolute near underflow: entries of 1e-295 gave eigenvalues 20 % off, silently;
+    # near overflow it did not converge). By a power of 2: exact, and the eigenvectors are unchanged.
+    exponent = 0
+    if anrm > 0.0 and not _SMLNUM <= anrm <= _BIGNUM:
+        exponent = math.frexp(anrm)[1]
+        np.ldexp(H, -exponent, out=H)
     lwork = max(int(lapack.dgehrd_lwork(n)[0]), 1)
     H, tau, info = lapack.dgehrd(H, lwork=lwork, overwrite_a=True)
     if info != 0:  # pragma: no cover - only bad arguments
@@ -119,8 +138,11 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
         Zg = Z[:, :rows]
         X.real[:, lo:hi] = Zg @ Yr[:rows, lo:hi]
         X.imag[:, lo:hi] = Zg @ Yi[:rows, lo:hi]
-    w = wr[starts] + 1j * np.abs(wi[starts])
-    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(X))):  # pragma: no cover - guarded by the rescaling
+    w = np.empty(m, dtype=complex)
+    with np.errstate(over="ignore"):  # undoing the scaling can overflow: reported below
+        w.real = np.ldexp(wr[starts], exponent)
+        w.imag = np.ldexp(np.abs(wi[starts]), exponent)
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(X))):  # pragma: no cover - guarded by the scalings
         raise RuntimeError("the eigen-solution overflowed (matrix entries too large or too small)")
     return w, X
 
@@ -166,7 +188,15 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
     Yi = np.zeros((n, m))
     eps = 2.220446049250313e-16
     smlnum = 2.2250738585072014e-308 * (n / eps)
-    big = 1e100  # rescale before any component exceeds this (LAPACK: bignum)
+    big = 1e100  # rescale before any component, or any term of a right-hand-side update, exceeds this
+    # cnorm[j] = Σ_{i<j} |T[i, j]| bounds what a component x_j subtracts from each remaining right-hand side
+    # (dtrevc's WORK(J)): with |x_j| · cnorm[j] ≤ big no entry exceeds n · big, and x = y / d ≤ big by _protect
+    cnorm = np.zeros(n)
+    for j in range(n):
+        acc = 0.0
+        for i in range(j):
+            acc += abs(T[i, j])
+        cnorm[j] = acc
     for c0 in range(0, m, chunk):
         c1 = min(m, c0 + chunk)
         nc = c1 - c0
@@ -239,6 +269,11 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
                         x2 *= scale
                         y1 *= scale
                     x1 = y1 / b11
+                    xn = max(_abs1(x1), _abs1(x2))
+                    if xn > 1.0 and cnorm[j0] + cnorm[j] > big / xn:  # the update below would grow too large
+                        _rescale(Yr, Yi, rr, ri, c, cc, j + 1, 1.0 / xn)
+                        x1 /= xn
+                        x2 /= xn
                     Yr[j0, c] = x1.real
                     Yi[j0, c] = x1.imag
                     Yr[j, c] = x2.real
@@ -257,6 +292,10 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
                         _rescale(Yr, Yi, rr, ri, c, cc, j + 1, scale)
                         y *= scale
                     x = y / d
+                    xn = _abs1(x)
+                    if xn > 1.0 and cnorm[j] > big / xn:  # the update below would grow too large
+                        _rescale(Yr, Yi, rr, ri, c, cc, j + 1, 1.0 / xn)
+                        x /= xn
                     Yr[j, c] = x.real
                     Yi[j, c] = x.imag
                     xr, xi = x.real, x.imag
@@ -276,10 +315,11 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _protect(y, d, big):  # pragma: no cover - compiled
-    """A factor ≤ 1 that keeps |y / d| ≤ big (LAPACK's overflow guard in the back-substitution)."""
+    """A factor ≤ 1 that keeps |y / d| ≤ big (LAPACK's overflow guard in the back-substitution; also for |d| ≥ 1,
+    as y itself may have grown beyond big)."""
     ay = _abs1(y)
     ad = _abs1(d)
-    if ad < 1.0 and ay > ad * big:
+    if ay > ad * big:
         return (ad * big) / ay
     return 1.0
 

@@ -110,3 +110,60 @@ def test_bad_shapes_raise():
         eig_top_rows(np.zeros((3, 3)), 4)
     with pytest.raises(ValueError, match="NaN"):
         eig_top_rows(np.full((3, 3), np.nan), 2)
+
+
+@pytest.mark.parametrize("n, log_coupling, constant", [(200, 3, True), (250, 10, False), (150, 20, False),
+                                                     (64, 20, False)])  # fmt: skip
+def test_strongly_non_normal_schur_forms_do_not_overflow(n, log_coupling, constant):
+    # Upper (quasi-)triangular with large random couplings: the back-substitution grows by ~|T_ij| / |T_jj − λ|
+    # per row even where no pivot is small. Guarding only the divisions let the vector and its right-hand side
+    # overflow (RuntimeError "overflowed", or ZeroDivisionError from the compiled kernel, where scipy's eig
+    # succeeds); dtrevc also keeps each update |x_j| · ‖T[:j, j]‖₁ bounded.
+    rng = np.random.default_rng(n + log_coupling)
+    coupling = np.ones((n, n)) if constant else rng.standard_normal((n, n))
+    T = np.triu(coupling * 10.0**log_coupling, 1) + np.diag(rng.standard_normal(n))
+    for S in (T, _with_random_pairs(rng, T)):
+        w, X = eig_top_rows(S, n)
+        assert np.all(np.isfinite(w)) and np.all(np.isfinite(X))
+        assert np.all(np.linalg.norm(X, axis=0) > 0.7)  # normalised (Schur coordinates: max |re| + |im| = 1)
+        assert _residual(S, w, X) < 1e-13
+        w3, X3 = eig_top_rows(S, n // 3)
+        assert np.array_equal(w3, w) and np.allclose(X3, X[: n // 3], rtol=0, atol=1e-13)
+
+
+def _with_random_pairs(rng, T):
+    """T with some diagonal 1 × 1 blocks merged into 2 × 2 blocks of complex pairs (standard form)."""
+    T = T.copy()
+    i = 0
+    while i < T.shape[0] - 1:
+        if rng.random() < 0.5:
+            T[i, i + 1], T[i + 1, i], T[i + 1, i + 1] = rng.uniform(0.5, 2), -rng.uniform(0.5, 2), T[i, i]
+            i += 2
+        else:
+            i += 1
+    return T
+
+
+@pytest.mark.parametrize("exponent", [-305, -295, -250, -150, 150, 300, 307])
+def test_matrices_near_underflow_or_overflow_are_scaled_as_dgeev_does(exponent):
+    # Without dgeev's scaling, entries of 1e-295 gave eigenvalues 20 % off (no error: the QR iteration's
+    # negligibility tests are absolute near underflow), and 1e307 did not converge.
+    rng = np.random.default_rng(abs(exponent))
+    for n in (2, 5, 30, 90):
+        A = rng.standard_normal((n, n))
+        w_ref, X_ref = eig_top_rows(A, n)
+        w, X = eig_top_rows(A * 10.0**exponent, n)
+        assert w.shape == w_ref.shape
+        assert _greedy_match_distance(w / 10.0**exponent, w_ref) < 1e-13 * np.abs(w_ref).max()
+        assert _residual(A, w / 10.0**exponent, X) < 1e-13
+
+
+def _greedy_match_distance(a: np.ndarray, b: np.ndarray) -> float:
+    used = np.zeros(b.size, dtype=bool)
+    worst = 0.0
+    for x in a[np.argsort(-np.abs(a))]:
+        d = np.where(used, np.inf, np.abs(b - x))
+        k = int(np.argmin(d))
+        used[k] = True
+        worst = max(worst, float(d[k]))
+    return worst
