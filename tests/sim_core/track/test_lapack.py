@@ -158,6 +158,52 @@ def test_matrices_near_underflow_or_overflow_are_scaled_as_dgeev_does(exponent):
         assert _residual(A, w / 10.0**exponent, X) < 1e-13
 
 
+def _random_test_matrix(rng, n: int, kind: int) -> np.ndarray:
+    """Random real matrices of the structures that stress the Schur steps (deflation, pairs, clusters)."""
+    A = rng.standard_normal((n, n))
+    if kind == 0:
+        return A
+    if kind == 1:  # nearly symmetric: mostly real eigenvalues, some close pairs
+        return A + A.T + 0.01 * (A - A.T)
+    if kind == 2:  # upper triangular: dlaqr0 deflates at once
+        return np.triu(A)
+    if kind == 3:  # block diagonal 1 × 1 / 2 × 2 (already a real Schur form up to standardisation)
+        return _with_random_pairs(rng, np.diag(rng.standard_normal(n)))
+    if kind == 4:  # zero rows and columns (zero eigenvalues, exact deflations)
+        A[rng.choice(n, max(1, n // 4), replace=False), :] = 0.0
+        A[:, rng.choice(n, max(1, n // 5), replace=False)] = 0.0
+        return A
+    if kind == 5:  # repeated eigenvalues, real and complex, in a random orthogonal basis
+        Q = np.linalg.qr(A)[0]
+        B = _with_random_pairs(rng, np.diag(rng.choice([1.0, -2.0], n)))
+        return Q @ B @ Q.T
+    if kind == 6:  # small integers: exact ties and zeros
+        return rng.integers(-2, 3, (n, n)).astype(float)
+    return np.triu(A, 1) + np.diag(np.full(n, 0.5))  # kind 7: one eigenvalue of multiplicity n, defective
+
+
+def test_randomized_structures_and_sizes_against_scipy():
+    rng = np.random.default_rng(2024)
+    for n in [*range(1, 19), 31, 47, 76, 97]:
+        for kind in range(8):
+            S = _random_test_matrix(rng, n, kind)
+            w, X = eig_top_rows(S, n)
+            assert np.all(np.isfinite(w)) and np.all(np.isfinite(X)) and np.all(w.imag >= 0.0)
+            assert np.all(np.linalg.norm(X, axis=0) > 0.7)  # ‖x‖ = ‖y‖ ≥ 1/√2 (y normalised as dtrevc)
+            assert _residual(S, w, X) < 1e-13, (n, kind)
+            # the spectrum with the conjugates equals scipy's as a multiset (greedy nearest matching), to within
+            # the eigenvalues' conditioning: multiple and defective ones (kinds 4-7) move by ~sqrt(eps) or more
+            full = np.concatenate([w, np.conj(w[w.imag > 0])])
+            ref = sla.eigvals(S)
+            assert full.size == ref.size == n
+            tol = (1e-10 if kind < 4 else 1e-4) * max(1.0, np.abs(ref).max())
+            assert _greedy_match_distance(full, ref) < tol, (n, kind)
+            for k in {1, max(1, n // 2), n - 1} - {0}:
+                wk, Xk = eig_top_rows(S, k)
+                assert np.array_equal(wk, w)
+                assert np.allclose(Xk, X[:k], rtol=0, atol=1e-13)
+
+
 def _greedy_match_distance(a: np.ndarray, b: np.ndarray) -> float:
     used = np.zeros(b.size, dtype=bool)
     worst = 0.0

@@ -128,3 +128,47 @@ def test_unsupported_structure_is_reported():
     panel = CrossingPanel(layout=layout, modal=ModalSettings(max_frequency=200.0), cache=None)
     with pytest.raises(Exception, match="rigid-body|singular|factor"):
         panel.modal_data
+
+
+def _complex_modes_reference(omega, C):
+    """The complex modes the straightforward way: scipy's full eig of S, pairs by an imaginary-part tolerance, a_n
+    by its definition ψᵀ(C_r + 2 s I)ψ (eq. 5)."""
+    N = omega.size
+    C = 0.5 * (C + C.T)
+    S = np.block([[np.zeros((N, N)), np.diag(omega)], [-np.diag(omega), -C]])
+    s, X = sla.eig(S)
+    tol = 1e-10 * np.abs(s).max()
+    keep = (s.imag > tol) | (np.abs(s.imag) <= tol)
+    s, psi = s[keep], X[:N, keep] / omega[:, None]
+    a = np.einsum("in,in->n", psi, C @ psi) + 2 * s * np.einsum("in,in->n", psi, psi)
+    return s, psi, a, np.where(np.abs(s.imag) <= tol, 1.0, 2.0)
+
+
+@pytest.mark.parametrize("damping", ["light", "heavy", "overdamped_modes", "low_rank"])
+def test_complex_modes_match_a_plain_scipy_eig_reference_on_random_systems(damping):
+    # random non-proportionally damped systems, from light damping to mostly overdamped (many real eigenvalues):
+    # the same eigenvalues with the same weights, the same modal residues ψψᵀ/a_n, and the exact receptance
+    rng = np.random.default_rng(["light", "heavy", "overdamped_modes", "low_rank"].index(damping))
+    for N in (1, 2, 5, 17, 40):
+        omega = np.sort(rng.uniform(1.0, 1000.0, N))
+        G = rng.standard_normal((N, N))
+        B = G[:, : max(1, N // 3)]
+        C = {"light": G @ G.T * (40.0 / N), "heavy": G @ G.T * (4000.0 / N),
+             "overdamped_modes": np.diag(2 * rng.uniform(0.5, 3.0, N) * omega) + G @ G.T * (10.0 / N),
+             "low_rank": 300.0 * B @ B.T + 1e-3 * np.eye(N)}[damping]  # fmt: skip
+        cm = complex_modes(omega, C)
+        s, psi, a, weight = _complex_modes_reference(omega, C)
+        assert cm.s.size == s.size and np.count_nonzero(cm.weight == 1) == np.count_nonzero(weight == 1)
+        assert np.all(cm.s.imag[cm.weight == 1] == 0.0) and np.all(cm.s.imag[cm.weight == 2] > 0.0)
+        for n in range(cm.s.size):
+            k = int(np.argmin(np.abs(s - cm.s[n])))
+            assert abs(s[k] - cm.s[n]) < 1e-11 * np.abs(s).max() and weight[k] == cm.weight[n]
+            P, P_ref = np.outer(cm.psi[:, n], cm.psi[:, n]) / cm.a[n], np.outer(psi[:, k], psi[:, k]) / a[k]
+            assert np.abs(P - P_ref).max() < 1e-8 * np.abs(P_ref).max()
+        for w in (0.0, 0.999 * omega[0], *rng.uniform(0.0, 1.2 * omega[-1], 3)):
+            ref = np.linalg.inv(np.diag(omega**2) + 1j * w * (0.5 * (C + C.T)) - w**2 * np.eye(N))
+            P = cm.psi / cm.a
+            e = (P / (1j * w - cm.s)) @ cm.psi.T
+            pair = cm.weight == 2
+            e = e + (np.conj(P[:, pair]) / (1j * w - np.conj(cm.s[pair]))) @ np.conj(cm.psi[:, pair]).T
+            assert np.abs(e - ref).max() < 1e-9 * np.abs(ref).max()

@@ -222,3 +222,22 @@ def test_time_step_frequency_range_and_positions_are_validated(panel):
         panel.static_stiffness(hi + 5.0)
     with pytest.raises(ParameterError, match="duration"):
         panel.impulse_response(47.0, 47.0, -0.1, 1e-4)
+
+
+@pytest.mark.parametrize("speed", [0.0, 1e-6, 30.0, 60.0])
+def test_moving_green_function_kernel_matches_the_reference_on_random_configurations(panel, speed):
+    # random excitation points, points exactly on FE nodes, the rail end (speed 0) and a run that ends exactly at
+    # the rail end; time steps from the smallest Fidelity allows (1e-6 s: the float32 step factors z = e^{s dt}
+    # are closest to 1 there) to the Nyquist limit, long enough for many re-anchorings
+    md = panel.modal_data
+    x0, x1 = md.x_range
+    rng = np.random.default_rng(int(speed * 1e6) % 2**32)
+    for dt, n_t in ((1e-6, 3001), (2e-5, 2001), (1 / (2 * md.cutoff_frequency), 300)):
+        duration = (n_t - 1) * dt
+        last = x1 - speed * duration
+        nodes = md.x[md.x <= last]
+        xe = np.concatenate([rng.uniform(x0, last, 4), rng.choice(nodes, 3), [last]])
+        G = R.moving_green_functions(md, speed, xe, duration, dt)
+        G_ref = R.moving_green_functions_reference(md, speed, xe, duration, dt)
+        assert G.shape == (xe.size, n_t) and np.all(np.isfinite(G))
+        assert np.abs(G - G_ref).max() < 3e-6 * np.abs(G_ref).max(), dt
