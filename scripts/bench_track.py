@@ -8,12 +8,13 @@ the same run.
 
 Measured: cold modal analysis (FE → undamped modes → complex modes → residual) + the 1000-position Green's
 function set of a 0.72 s passage at 100 km/h (37.2–57.2 m, 0.1 s long, dt = 1e-4 s); one pad-stiffness
-re-analysis + its Green's functions, against a full re-analysis (baseline); cached reload against the cold
-computation; the stage split of the re-analysis (Ritz reduction incl. its dense eigh, complex modes incl. the
-dense 2N × 2N eigen-solution (``_lapack.eig_top_rows``), Green's functions, rest = residual, rail shapes, FE assembly and cache I/O), also for a
-re-analysis of all pad zones scaled alike (what the Gym env does for a pad-stiffness action, modal data only);
-the compiled Green's-function kernel against the plain-numpy reference (baseline, timed on a
-subset and scaled); peak resident memory. Targets: ≤ 60 s, ≤ 4 GB; ≤ 5 s; ≤ 1 s.
+re-analysis + its Green's functions, against a full re-analysis (baseline) — the median over stiffnesses of one
+pad zone, and the first of them alone (which also builds the zone's stiffness-independent Ritz set-up); cached
+reload against the cold computation; the stage split of the re-analysis (Ritz reduction incl. its dense eigh,
+complex modes incl. the dense 2N × 2N eigen-solution ``_lapack.eig_top_rows``, Green's functions, rest =
+residual, rail shapes, FE and cache I/O), also for a re-analysis of all pad zones scaled alike (what the Gym env
+does for a pad-stiffness action, modal data only); the compiled Green's-function kernel against the plain-numpy
+reference (baseline, timed on a subset and scaled); peak resident memory. Targets: ≤ 60 s, ≤ 4 GB; ≤ 5 s; ≤ 1 s.
 """
 
 from __future__ import annotations
@@ -193,6 +194,8 @@ def main() -> int:
         k = 60e6 * 2 ** (i * 3 / max(1, cfg.repeats - 1)) * (1 + 1e-3 * i)
         runs.append(_reanalysis_stages(panel, {zone: k}, speed, xe, duration, dt, green=True))
     timings["pad_reanalysis_plus_green_s"] = statistics.median(r["total"] for r in runs)
+    # the first re-analysis of a pad set also builds its stiffness-independent Ritz set-up (kept for the others)
+    timings["pad_reanalysis_plus_green_first_of_zone_s"] = runs[0]["total"]
     stages = {"transition_zone_plus_green": {n: statistics.median(r[n] for r in runs) for n in runs[0]}}
     # All zones scaled alike (the Gym env's pad action), modal data only (its default rail engine is "modal").
     runs = []

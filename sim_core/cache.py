@@ -2,8 +2,10 @@
 
 Every entry is keyed by the SHA-256 of a canonical JSON description of *all* inputs plus the package
 version and the cache format version, so a changed input or a new release never reuses a stale entry.
-Entries are ``.npz`` files written atomically (temporary file in the same directory, ``fsync``, then
-``os.replace``) and carry their own key and a SHA-256 digest of their arrays; both are checked on read.
+Entries are ``.npz`` files written atomically (temporary file in the same directory, then ``os.replace``) and
+carry their own key and a SHA-256 digest of their arrays; both are checked on read. No ``fsync``: the cache
+needs atomicity, not durability — an entry that a crash leaves empty or torn fails the check and is recomputed
+(``fsync`` cost 20 ms per entry, ≈ 1 % of a pad re-analysis).
 A corrupt, truncated or mismatching entry is reported with a warning, deleted and recomputed — never
 silently used.
 
@@ -184,8 +186,6 @@ class DiskCache:
         try:
             with os.fdopen(fd, "wb") as fh:
                 np.savez(fh, **payload)
-                fh.flush()
-                os.fsync(fh.fileno())
             os.replace(tmp, path)
         except BaseException:
             try:

@@ -17,8 +17,10 @@ result agrees with ``scipy.linalg.eig`` to rounding (test) for such matrices; fo
 or a permuted triangular matrix) the eigenpairs are still backward stable (residual ~ eps ‖S‖), but the
 eigenvalues only as accurate as the unbalanced matrix's conditioning allows. Matrices with extreme entries are
 scaled as ``dgeev`` does. ``IHIZ = n_rows < IHI`` is outside ``dlaqr0``'s documented ``IHI ≤ IHIZ ≤ N``; the
-reference implementation (which scipy's OpenBLAS carries) only touches rows ``ILOZ … IHIZ`` of Z (test: the top
-rows equal the leading rows of the full solution). ``dormhr`` and ``dlaqr0`` are not wrapped by
+reference implementation (which scipy's OpenBLAS carries) only touches rows ``ILOZ … IHIZ`` of Z, and Z is
+allocated with all n rows anyway, so another LAPACK that updated more rows would stay in bounds and still give
+the same leading rows (rows of Z are transformed independently; test: the top rows equal the leading rows of the
+full solution). A QR iteration that fails to converge falls back to ``scipy.linalg.eig``. ``dormhr`` and ``dlaqr0`` are not wrapped by
 ``scipy.linalg.lapack``; they are called through ``scipy.linalg.cython_lapack``'s exported C functions
 (the LAPACK scipy itself links), with LAPACK's 32-bit integers.
 """
@@ -31,6 +33,7 @@ import math
 
 import numba
 import numpy as np
+import scipy.linalg as sla
 import scipy.linalg.lapack as lapack
 
 # dgeev's range for the largest entry, sqrt(safe minimum) / precision (6.7e-139) and its inverse: outside it,
@@ -79,8 +82,9 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
     member with positive imaginary part (the other is its conjugate, with the conjugate eigenvector) — and rows
     ``0 … n_rows−1`` of their right eigenvectors ``X`` (n_rows, m). Eigenvector scaling is arbitrary.
 
-    ``overwrite_a``: a Fortran-ordered float64 ``S`` may be destroyed (saves a copy).
-    Raises ``RuntimeError`` if the QR iteration does not converge (as ``dgeev`` would).
+    ``overwrite_a``: a Fortran-ordered float64 ``S`` may be destroyed (saves a copy). If the QR iteration does
+    not converge, the result of :func:`eig_top_rows_reference` (scipy's ``dgeev``) is returned instead, or, when
+    ``S`` was overwritten, ``RuntimeError`` is raised.
     """
     S = np.asarray(S, dtype=float)
     n = S.shape[0]
@@ -92,6 +96,7 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
     if n == 1:
         return S[0, :1].astype(complex), np.ones((1, 1), dtype=complex)
     H = S if overwrite_a and S.flags.f_contiguous else np.array(S, order="F")
+    input_kept = H is not S
     # as dgeev: a matrix whose largest entry is outside [_SMLNUM, _BIGNUM] is scaled first (the QR iteration's
     # negligibility tests are absolute near underflow: entries of 1e-295 gave eigenvalues 20 % off, silently;
     # near overflow it did not converge). By a power of 2: exact, and the eigenvectors are unchanged.
@@ -104,16 +109,19 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
     if info != 0:  # pragma: no cover - only bad arguments
         raise RuntimeError(f"dgehrd failed (info {info})")
     # Z = rows 0 … n_rows−1 of Q = I[:n_rows] Q (dormhr: the reflectors applied from the right; cheaper than
-    # forming all of Q with dorghr)
-    Z = np.zeros((n_rows, n), order="F")
-    Z[np.arange(n_rows), np.arange(n_rows)] = 1.0
+    # forming all of Q with dorghr). Z is stored with leading dimension n although only its first n_rows rows are
+    # used: dlaqr0 documents IHIZ >= IHI, and a LAPACK that updated rows beyond IHIZ would then stay inside the
+    # array (rows of Z are transformed independently, so the leading rows are right either way). Untouched rows
+    # cost no memory (np.zeros maps pages lazily).
+    Zfull = np.zeros((n, n), order="F")
+    Zfull[np.arange(n_rows), np.arange(n_rows)] = 1.0
     info = ctypes.c_int(0)
     dormhr = _dormhr()
     query = np.zeros(1)
-    dormhr(b"R", b"N", _i(n_rows), _i(n), _i(1), _i(n), _p(H), _i(n), _p(tau), _p(Z), _i(n_rows), _p(query), _i(-1),
+    dormhr(b"R", b"N", _i(n_rows), _i(n), _i(1), _i(n), _p(H), _i(n), _p(tau), _p(Zfull), _i(n), _p(query), _i(-1),
            ctypes.byref(info))  # fmt: skip
     work = np.zeros(max(int(query[0]), n, 1))
-    dormhr(b"R", b"N", _i(n_rows), _i(n), _i(1), _i(n), _p(H), _i(n), _p(tau), _p(Z), _i(n_rows), _p(work),
+    dormhr(b"R", b"N", _i(n_rows), _i(n), _i(1), _i(n), _p(H), _i(n), _p(tau), _p(Zfull), _i(n), _p(work),
            _i(work.size), ctypes.byref(info))  # fmt: skip
     if info.value != 0:  # pragma: no cover - only bad arguments
         raise RuntimeError(f"dormhr failed (info {info.value})")
@@ -121,13 +129,18 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
     wr, wi = np.zeros(n), np.zeros(n)
     dlaqr0 = _dlaqr0()
     query = np.zeros(1)
-    dlaqr0(_i(1), _i(1), _i(n), _i(1), _i(n), _p(H), _i(n), _p(wr), _p(wi), _i(1), _i(n_rows), _p(Z), _i(n_rows),
+    dlaqr0(_i(1), _i(1), _i(n), _i(1), _i(n), _p(H), _i(n), _p(wr), _p(wi), _i(1), _i(n_rows), _p(Zfull), _i(n),
            _p(query), _i(-1), ctypes.byref(info))  # fmt: skip
     work = np.zeros(max(int(query[0]), n, 1))
-    dlaqr0(_i(1), _i(1), _i(n), _i(1), _i(n), _p(H), _i(n), _p(wr), _p(wi), _i(1), _i(n_rows), _p(Z), _i(n_rows),
+    dlaqr0(_i(1), _i(1), _i(n), _i(1), _i(n), _p(H), _i(n), _p(wr), _p(wi), _i(1), _i(n_rows), _p(Zfull), _i(n),
            _p(work), _i(work.size), ctypes.byref(info))  # fmt: skip
     if info.value != 0:
+        # dhseqr (inside dgeev) retries a failed small-matrix iteration with dlaqr0; rather than repeat its rescue
+        # logic, fall back to scipy's dgeev when the input is still there
+        if input_kept:
+            return eig_top_rows_reference(S, n_rows)
         raise RuntimeError(f"the QR iteration (LAPACK dlaqr0) did not converge (info {info.value})")
+    Z = Zfull[:n_rows]
     _zero_below_subdiagonal(H)  # dlaqr0 may leave rubbish below the first sub-diagonal
     starts, Yr, Yi = _schur_eigenvectors(H, wr, wi, 32)
     # X = Z Y; Y is zero below each eigenvector's block, so each group of columns needs only the leading rows of Z
@@ -145,6 +158,14 @@ def eig_top_rows(S: np.ndarray, n_rows: int, *, overwrite_a: bool = False) -> tu
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(X))):  # pragma: no cover - guarded by the scalings
         raise RuntimeError("the eigen-solution overflowed (matrix entries too large or too small)")
     return w, X
+
+
+def eig_top_rows_reference(S: np.ndarray, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`eig_top_rows` by ``scipy.linalg.eig`` (all rows of every eigenvector: slower; fallback and test
+    reference). Pairs are recognised by scipy's exact conjugate ordering (Im > 0 member first)."""
+    w, V = sla.eig(np.asarray(S, dtype=float))
+    keep = w.imag >= 0.0
+    return w[keep], V[:n_rows, keep]
 
 
 def _column_groups(m: int, k: int) -> list[tuple[int, int]]:

@@ -31,7 +31,7 @@ import scipy.sparse.linalg as spla
 
 from .._progress import progress_bar
 from .._validate import ParameterError, require_in_range, require_int
-from ._lapack import eig_top_rows
+from ._lapack import eig_top_rows, eig_top_rows_reference
 
 
 @dataclass(frozen=True)
@@ -199,12 +199,18 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     if C_r.shape != (N, N):
         raise ParameterError(f"C_reduced must have shape ({N}, {N}), got {C_r.shape}")
     C_r = 0.5 * (C_r + C_r.T)
-    S = np.zeros((2 * N, 2 * N), order="F")
-    S[:N, N:] = np.diag(omega)
-    S[N:, :N] = -np.diag(omega)
-    S[N:, N:] = -C_r
-    s, X = eig_top_rows(S, N, overwrite_a=True)  # real eigenvalues and one member (Im s > 0) of each pair
-    del S
+
+    def state_matrix() -> np.ndarray:
+        S = np.zeros((2 * N, 2 * N), order="F")
+        S[:N, N:] = np.diag(omega)
+        S[N:, :N] = -np.diag(omega)
+        S[N:, N:] = -C_r
+        return S
+
+    try:  # real eigenvalues and one member (Im s > 0) of each pair
+        s, X = eig_top_rows(state_matrix(), N, overwrite_a=True)
+    except RuntimeError:  # the QR iteration failed on the overwritten matrix: scipy's dgeev, with its rescue
+        s, X = eig_top_rows_reference(state_matrix(), N)
     if np.any(s.real > 1e-9 * np.abs(s)):
         raise ParameterError("the damped track model has unstable modes (Re s > 0): check the damping values")
     n_real = int(np.count_nonzero(s.imag == 0.0))

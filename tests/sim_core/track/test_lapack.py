@@ -213,3 +213,40 @@ def _greedy_match_distance(a: np.ndarray, b: np.ndarray) -> float:
         used[k] = True
         worst = max(worst, float(d[k]))
     return worst
+
+
+def test_a_failed_qr_iteration_falls_back_to_scipy(monkeypatch):
+    import sim_core.track._lapack as L
+    from sim_core.track.modal import complex_modes
+
+    real = L._dlaqr0()
+
+    def failing():
+        def call(*args):
+            real(*args)
+            args[-1]._obj.value = 1  # info > 0: "did not converge"
+
+        return call
+
+    S = _damped_state_matrix(np.random.default_rng(11), 40)
+    w_ref, X_ref = L.eig_top_rows_reference(S, 40)
+    monkeypatch.setattr(L, "_dlaqr0", failing)
+    w, X = L.eig_top_rows(S, 40)  # input kept: the scipy result
+    assert np.array_equal(w, w_ref) and np.array_equal(X, X_ref)
+    with pytest.raises(RuntimeError, match="did not converge"):
+        L.eig_top_rows(np.asfortranarray(S.copy()), 40, overwrite_a=True)
+    # complex_modes rebuilds its matrix and uses the fallback
+    omega = np.linspace(10.0, 400.0, 12)
+    C = np.diag(np.full(12, 3.0)) + 0.5
+    monkeypatch.undo()
+    ref = complex_modes(omega, C)
+    monkeypatch.setattr(L, "_dlaqr0", failing)
+    import sim_core.track.modal as modal_mod
+
+    monkeypatch.setattr(modal_mod, "eig_top_rows", L.eig_top_rows)
+    cm = complex_modes(omega, C)
+    assert np.allclose(cm.s, ref.s, rtol=1e-12)
+    def residues(c):  # ψ_n ψ_nᵀ / a_n: independent of the eigenvector scaling
+        return np.einsum("in,jn->nij", c.psi, c.psi) / c.a[:, None, None]
+
+    assert np.allclose(residues(cm), residues(ref), rtol=1e-9, atol=1e-12 * np.abs(residues(ref)).max())
