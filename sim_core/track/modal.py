@@ -182,7 +182,7 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     The state is scaled as x = [Ω u; u̇], giving the balanced matrix S = [[0, Ω], [−Ω, −C_r]] (same
     eigenvalues as eq. 4's pencil), solved in double precision by ``dgeev``'s own LAPACK steps with only the
     displacement half of the eigenvectors carried through the QR iteration and one eigenvector per conjugate pair
-    (:func:`._lapack.eig_top_rows`; equal to ``scipy.linalg.eig`` to rounding, 3.4 s instead of 4.1 s for
+    (:func:`._lapack.eig_top_rows`; equal to ``scipy.linalg.eig`` to rounding, 3.3 s instead of 4.1 s for
     2N = 1574 on one core). (A float32 solve with
     float64 eigenvalue refinement was tried and rejected: eigenvector errors in clusters of nearly equal
     sleeper modes cost up to 0.7 % in static compliance. So was a truncated complex treatment — the dense solve
