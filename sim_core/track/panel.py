@@ -412,12 +412,11 @@ class _RitzSetup:
     T = [V₀, S] and the basis panel's matrices reduced to it. It depends on the basis panel and on *which* pads
     change only, so every stiffness of those pads reuses it (:meth:`CrossingPanel._ritz_setup`).
 
-    S_raw = K₀⁻¹ B_P (n_dof, p); S (n_dof, q) the M-orthonormalised static vectors; BT = B_Pᵀ T (p, N₀ + q);
+    S (n_dof, q): the M-orthonormalised static vectors (from S_raw = K₀⁻¹ B_P); BT = B_Pᵀ T (p, N₀ + q);
     BS_raw = B_Pᵀ K₀⁻¹ B_P (p, p); Kr0 = Tᵀ K₀ T, Cr0 = Tᵀ C₀ T (N₀ + q, N₀ + q); Tr, S_raw_rail: T and S_raw
     at the running-rail DOFs.
     """
 
-    S_raw: np.ndarray
     S: np.ndarray
     BT: np.ndarray
     BS_raw: np.ndarray
@@ -462,7 +461,7 @@ def _ritz_setup(basis: CrossingPanel, changed: np.ndarray) -> _RitzSetup:
     Tr[ok, N:] = S[dofs[ok]]
     S_raw_rail = np.zeros((dofs.size, S_raw.shape[1]))
     S_raw_rail[ok] = S_raw[dofs[ok]]
-    return _RitzSetup(S_raw=S_raw, S=S, BT=np.concatenate([BV0, B.T @ S], axis=1), BS_raw=B.T @ S_raw, Kr0=Kr,
+    return _RitzSetup(S=S, BT=np.concatenate([BV0, B.T @ S], axis=1), BS_raw=B.T @ S_raw, Kr0=Kr,
                       Cr0=Cr, Tr=Tr, S_raw_rail=S_raw_rail)  # fmt: skip
 
 
