@@ -143,7 +143,7 @@ def moving_green_functions(modal: ModalData, speed: float, x_excitation, duratio
     modes acts instantaneously: a convolution of eq. 8 adds ``modal.residual_compliance(x(t)) · Q(t)``.
 
     Precision: the compiled kernel sums the modes in float32 arithmetic (1.7× the float64 speed: the sum is
-    bound by SIMD width), on inputs scaled to O(1); the modal coordinates q_n = c_n e^{s_n t} are advanced by
+    bound by SIMD width), on inputs scaled to O(1) (each excitation position's weights by their own maximum); the modal coordinates q_n = c_n e^{s_n t} are advanced by
     q ← q e^{s_n dt} and re-anchored to their exact float64 value every :data:`GREEN_ANCHOR_STEPS` steps, so
     rounding does not accumulate along the time axis. The result differs from the float64 evaluation
     (:func:`moving_green_functions_reference`) by ≈ 1e-6 of its peak (test: < 3e-6), far below the
@@ -155,8 +155,9 @@ def moving_green_functions(modal: ModalData, speed: float, x_excitation, duratio
     c = modal.shapes_at(xe) * (modal.weight / modal.a)  # (n_e, m)
     scale_w = _max_abs(modal.w)
     scale_theta = _max_abs(modal.theta)
-    scale_c = _max_abs(c)
-    c = c / scale_c
+    scale_c = np.max(np.abs(c), axis=1) if c.size else np.ones(c.shape[0])  # per excitation position: rows
+    scale_c = np.where((scale_c > 0.0) & np.isfinite(scale_c), scale_c, 1.0)  # far below the others stay normal
+    c = c / scale_c[:, None]
     n_anchor = (n_t - 1) // GREEN_ANCHOR_STEPS + 1
     anchor = np.exp(np.outer(np.arange(n_anchor) * (GREEN_ANCHOR_STEPS * dt), modal.s))  # (n_anchor, m)
     z = np.exp(modal.s * dt)
@@ -168,7 +169,7 @@ def moving_green_functions(modal: ModalData, speed: float, x_excitation, duratio
         z.real.astype(f32), z.imag.astype(f32), np.ascontiguousarray(anchor.real), np.ascontiguousarray(anchor.imag),
         GREEN_ANCHOR_STEPS,
     )  # fmt: skip
-    G *= scale_w * scale_c
+    G *= scale_w * scale_c[:, None]
     return check_output_finite("moving Green's functions", G)
 
 

@@ -241,3 +241,16 @@ def test_moving_green_function_kernel_matches_the_reference_on_random_configurat
         G_ref = R.moving_green_functions_reference(md, speed, xe, duration, dt)
         assert G.shape == (xe.size, n_t) and np.all(np.isfinite(G))
         assert np.abs(G - G_ref).max() < 3e-6 * np.abs(G_ref).max(), dt
+
+
+def test_green_functions_of_a_point_next_to_the_clamped_end_do_not_underflow(panel):
+    # float32 kernel: every excitation position is scaled by its own weights, so a point response ~ξ⁴ times
+    # smaller than the others' (speed 0, ξ = 1e-13 from the clamped end: 1e-50) is still resolved, not flushed to 0
+    md = panel.modal_data
+    x0 = md.x_range[0]
+    xe = np.array([x0 + 1e-12, 45.0])
+    G = R.moving_green_functions(md, 0.0, xe, 0.01, 1e-4)
+    G_ref = R.moving_green_functions_reference(md, 0.0, xe, 0.01, 1e-4)
+    assert np.abs(G_ref[0]).max() > 0.0
+    for k in range(2):
+        assert np.abs(G[k] - G_ref[k]).max() < 3e-6 * np.abs(G_ref[k]).max()
