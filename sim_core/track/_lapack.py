@@ -20,9 +20,9 @@ scaled as ``dgeev`` does. ``IHIZ = n_rows < IHI`` is outside ``dlaqr0``'s docume
 reference implementation (which scipy's OpenBLAS carries) only touches rows ``ILOZ … IHIZ`` of Z, and Z is
 allocated with all n rows anyway, so another LAPACK that updated more rows would stay in bounds and still give
 the same leading rows (rows of Z are transformed independently; test: the top rows equal the leading rows of the
-full solution). A QR iteration that fails to converge falls back to ``scipy.linalg.eig``. ``dormhr`` and ``dlaqr0`` are not wrapped by
-``scipy.linalg.lapack``; they are called through ``scipy.linalg.cython_lapack``'s exported C functions
-(the LAPACK scipy itself links), with LAPACK's 32-bit integers.
+full solution). A QR iteration that fails to converge falls back to ``scipy.linalg.eig``. ``dormhr`` and
+``dlaqr0`` are not wrapped by ``scipy.linalg.lapack``; they are called through ``scipy.linalg.cython_lapack``'s
+exported C functions (the LAPACK scipy itself links), with LAPACK's 32-bit integers.
 """
 
 from __future__ import annotations
@@ -51,10 +51,11 @@ def _routine(name: str, argtypes: tuple):
     import scipy.linalg.cython_lapack as cython_lapack
 
     capsule = cython_lapack.__pyx_capi__[name]
-    get_name = ctypes.pythonapi.PyCapsule_GetName
-    get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
-    get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
-    get_pointer.restype, get_pointer.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+    # local prototypes (not ctypes.pythonapi's shared attributes)
+    get_name = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(("PyCapsule_GetName", ctypes.pythonapi))
+    get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
+        ("PyCapsule_GetPointer", ctypes.pythonapi)
+    )
     address = get_pointer(capsule, get_name(capsule))
     return ctypes.CFUNCTYPE(None, *argtypes)(address)
 
@@ -211,7 +212,8 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
     smlnum = 2.2250738585072014e-308 * (n / eps)
     big = 1e100  # rescale before any component, or any term of a right-hand-side update, exceeds this
     # cnorm[j] = Σ_{i<j} |T[i, j]| bounds what a component x_j subtracts from each remaining right-hand side
-    # (dtrevc's WORK(J)): with |x_j| · cnorm[j] ≤ big no entry exceeds n · big, and x = y / d ≤ big by _divide_scaled
+    # (dtrevc's WORK(J)): with |x_j| · cnorm[j] ≤ big no entry exceeds n · big, and x = y / d ≤ big
+    # by _divide_scaled
     cnorm = np.zeros(n)
     for j in range(n):
         acc = 0.0

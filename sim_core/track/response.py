@@ -143,12 +143,13 @@ def moving_green_functions(modal: ModalData, speed: float, x_excitation, duratio
     modes acts instantaneously: a convolution of eq. 8 adds ``modal.residual_compliance(x(t)) · Q(t)``.
 
     Precision: the compiled kernel sums the modes in float32 arithmetic (1.7× the float64 speed: the sum is
-    bound by SIMD width), on inputs scaled to O(1) (each excitation position's weights by their own maximum); the modal coordinates q_n = c_n e^{s_n t} are advanced by
-    q ← q e^{s_n dt} and re-anchored to their exact float64 value every :data:`GREEN_ANCHOR_STEPS` steps, so
-    rounding does not accumulate along the time axis. The result differs from the float64 evaluation
-    (:func:`moving_green_functions_reference`) by ≈ 1e-6 of its peak (test: < 3e-6), far below the
-    modelling and truncation errors (the modal cutoff alone moves the peak by per cent). The largest errors, up to
-    ≈ 2e-6, are at the smallest time steps (1e-6 s): z = e^{s dt} is then closest to 1, and its float32 rounding
+    bound by SIMD width), on inputs scaled to O(1) (each excitation position's weights by their own maximum); the
+    modal coordinates q_n = c_n e^{s_n t} are advanced by q ← q e^{s_n dt} and re-anchored to their exact float64
+    value every :data:`GREEN_ANCHOR_STEPS` steps, so rounding does not accumulate along the time axis. The result
+    differs from the float64 evaluation (:func:`moving_green_functions_reference`) by ≈ 1e-6 of its peak (test:
+    < 3e-6), far below the modelling and truncation errors (the modal cutoff alone moves the peak by per cent).
+    The largest errors, up to ≈ 2e-6, are at the smallest time steps (1e-6 s): z = e^{s dt} is then closest to 1,
+    and its float32 rounding
     (≈ 3e-8) compounds linearly over the steps between two anchors.
     """
     speed, dt, xe, n_t = _validate_moving(modal, speed, x_excitation, duration, dt)

@@ -160,7 +160,11 @@ def test_ritz_setup_is_shared_by_every_stiffness_of_the_same_pads_and_changes_no
 
     calls = []
     real = panel_mod._ritz_setup
-    monkeypatch.setattr(panel_mod, "_ritz_setup", lambda basis, changed: calls.append(changed.sum()) or real(basis, changed))
+    def counted(basis, changed):
+        calls.append(int(changed.sum()))
+        return real(basis, changed)
+
+    monkeypatch.setattr(panel_mod, "_ritz_setup", counted)
     basis = fresh()
     a = basis.with_pad_stiffness({"z2": 70e6, "z3": 300e6})
     b = basis.with_pad_stiffness({"z2": 200e6, "z3": 90e6})  # same pads, other stiffness: set-up reused
