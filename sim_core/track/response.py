@@ -149,8 +149,7 @@ def moving_green_functions(modal: ModalData, speed: float, x_excitation, duratio
     differs from the float64 evaluation (:func:`moving_green_functions_reference`) by ≈ 1e-6 of its peak (test:
     < 3e-6), far below the modelling and truncation errors (the modal cutoff alone moves the peak by per cent).
     The largest errors, up to ≈ 2e-6, are at the smallest time steps (1e-6 s): z = e^{s dt} is then closest to 1,
-    and its float32 rounding
-    (≈ 3e-8) compounds linearly over the steps between two anchors.
+    and its float32 rounding (≈ 3e-8) compounds linearly over the steps between two anchors.
     """
     speed, dt, xe, n_t = _validate_moving(modal, speed, x_excitation, duration, dt)
     c = modal.shapes_at(xe) * (modal.weight / modal.a)  # (n_e, m)
