@@ -278,37 +278,31 @@ class ParametricCrossing:
     def _section(self, dsc: _Desc, vis: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Heights and labels of one cross-section on lateral positions ``y``."""
         fz = self.params.floor_z
-        z = np.full(y.size, fz)
-        lab = np.zeros(y.size, np.int8)
-
-        def put(zz, label):
-            better = zz > z
-            z[better] = zz[better]
-            lab[better] = label
-
-        put(h60e1(y - dsc.c_wing, fz) + dsc.dz_wing, dsc.lab_wing)
-        put(h60e1(y - dsc.c_gauge_wing, fz), int(RailLabel.GAUGE_WING))
+        zn = None
         if dsc.nose and vis > 0.0:
             zn = nose_section(y, dsc.nose_width, self.params.nose_ridge_radius, fz) + dsc.dz_nose
             if vis < 1.0:
                 zn = fz + vis * (np.maximum(zn, fz) - fz)
-            put(zn, dsc.lab_nose)
-        z = np.maximum(z, fz)
-        lab[z <= fz + 1e-12] = int(RailLabel.NONE)
-        return z, lab
+        return _combine_heads(fz, h60e1(y - dsc.c_wing, fz) + dsc.dz_wing, dsc.lab_wing,
+                              h60e1(y - dsc.c_gauge_wing, fz), zn, dsc.lab_nose)  # fmt: skip
+
+    def _at(self, x: float) -> tuple[int, float, _Desc, float]:
+        """(k, t, description, nose visibility) at track position ``x``: the station interval k and blend
+        parameter t (t = 0 before the first station, 1 after the last: the end stations hold beyond them)."""
+        xs = self.station_x
+        if x <= xs[0]:
+            return 0, 0.0, self._desc[0], 1.0
+        if x >= xs[-1]:
+            return len(xs) - 2, 1.0, self._desc[-1], 1.0
+        k = int(np.searchsorted(xs, x, side="right")) - 1
+        t = (x - xs[k]) / (xs[k + 1] - xs[k])
+        dsc, vis = self._blend(self._desc[k], self._desc[k + 1], t)
+        return k, t, dsc, vis
 
     def profile(self, x: float, y: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cross-section at track position ``x`` [m] (linear between stations): (y, z, labels)."""
         y = self.lattice if y is None else np.asarray(y, dtype=float)
-        xs = self.station_x
-        if x <= xs[0]:
-            dsc, vis = self._desc[0], 1.0
-        elif x >= xs[-1]:
-            dsc, vis = self._desc[-1], 1.0
-        else:
-            k = int(np.searchsorted(xs, x, side="right")) - 1
-            t = (x - xs[k]) / (xs[k + 1] - xs[k])
-            dsc, vis = self._blend(self._desc[k], self._desc[k + 1], t)
+        _, _, dsc, vis = self._at(x)
         z, lab = self._section(dsc, vis, y)
         return y, z, lab
 
@@ -353,25 +347,15 @@ class ParametricCrossing:
         dz_wing = lay.blend(np.array([d.dz_wing for d in self._desc]))
         dz_nose = lay.blend(np.array([d.dz_nose for d in self._desc]), nose=True)
         fz = self.params.floor_z
-        z = np.full(lay.wing.shape, fz)
-        lab = np.zeros(lay.wing.shape, np.int8)
-
-        def put(zz, label):
-            better = zz > z
-            z[better] = zz[better]
-            lab[better] = np.broadcast_to(label, z.shape)[better]
-
-        put(lay.wing + dz_wing[:, None], lay.lab_wing[:, None])
-        put(lay.gauge, np.int8(RailLabel.GAUGE_WING))
+        zn = None
         shown = lay.vis > 0.0
         if shown.any():
             zn = np.full(lay.wing.shape, -np.inf)
             zn[shown] = lay.nose[shown] + dz_nose[shown, None]
             part = shown & (lay.vis < 1.0)
             zn[part] = fz + lay.vis[part, None] * (np.maximum(zn[part], fz) - fz)
-            put(zn, lay.lab_nose[:, None])
-        z = np.maximum(z, fz)
-        lab[z <= fz + 1e-12] = int(RailLabel.NONE)
+        z, lab = _combine_heads(fz, lay.wing + dz_wing[:, None], lay.lab_wing[:, None], lay.gauge, zn,
+                                lay.lab_nose[:, None])  # fmt: skip
         meta = {"kind": "parametric 60E1-760-1:15", "row_step": row_step, "params": self.params.to_config(),
                 "wing_design": None if self.wing_design is None else self.wing_design.to_config(),
                 "nose_design": None if self.nose_design is None else self.nose_design.to_config()}  # fmt: skip
@@ -385,6 +369,27 @@ class ParametricCrossing:
             "wing_design": None if self.wing_design is None else self.wing_design.to_config(),
             "nose_design": None if self.nose_design is None else self.nose_design.to_config(),
         }
+
+
+def _combine_heads(fz: float, wing, lab_wing, gauge, nose, lab_nose) -> tuple[np.ndarray, np.ndarray]:
+    """The surface where the wing-rail head, the gauge-side wing rail and the nose overlap: the highest wins and
+    its label with it, the floor ``fz`` where none is above it (label NONE). Heights (..., n_y) — one section or
+    a table of rows; ``nose`` may be None or −inf where there is none; labels broadcast against the heights."""
+    z = np.full(wing.shape, fz)
+    lab = np.zeros(wing.shape, np.int8)
+
+    def put(zz, label):
+        better = zz > z
+        z[better] = zz[better]
+        lab[better] = np.broadcast_to(label, z.shape)[better]
+
+    put(wing, lab_wing)
+    put(gauge, np.int8(RailLabel.GAUGE_WING))
+    if nose is not None:
+        put(nose, lab_nose)
+    z = np.maximum(z, fz)
+    lab[z <= fz + 1e-12] = int(RailLabel.NONE)
+    return z, lab
 
 
 @dataclass(frozen=True)
@@ -424,15 +429,11 @@ class _Layers:
         lab_wing, lab_nose = np.zeros(n, np.int8), np.zeros(n, np.int8)
         for i, x in enumerate(rows):
             x = float(x)
-            if x <= xs[0]:  # constant beyond the ends: the end station, blended as (1 − 0)·a + 0·b
-                kk, t_i, dsc, vis_i, src = 0, 0.0, desc[0], 1.0, 0
-            elif x >= xs[-1]:
-                kk, t_i, dsc, vis_i, src = len(desc) - 2, 1.0, desc[-1], 1.0, 1
+            kk, t_i, dsc, vis_i = crossing._at(x)
+            if x <= xs[0] or x >= xs[-1]:  # the end station alone, blended as (1 − t)·a + t·b with t = 0 / 1
+                src = 0 if x <= xs[0] else 1
             else:
-                kk = int(np.searchsorted(xs, x, side="right")) - 1
-                t_i = (x - xs[kk]) / (xs[kk + 1] - xs[kk])
                 a, b = desc[kk], desc[kk + 1]
-                dsc, vis_i = ParametricCrossing._blend(a, b, t_i)
                 src = 2 if (a.nose and b.nose) else (0 if a.nose else 1)
             if not dsc.nose:
                 src = -1
