@@ -79,28 +79,14 @@ class _StageTimer:
         self._undo.clear()
 
 
-class _Forward:
-    """Stand-in for a module attribute (``scipy.linalg`` as seen by one track module) that forwards everything."""
-
-    def __init__(self, target):
-        self._target = target
-
-    def __getattr__(self, name):
-        return getattr(self._target, name)
-
-
 def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -> dict[str, float]:
     """One uncached re-analysis (+ its Green's functions when ``green``) with its stage split [s]."""
-    import scipy.linalg as sla
-
     from sim_core.track import modal as modal_mod
     from sim_core.track import panel as panel_mod
     from sim_core.track import response as response_mod
 
     timer = _StageTimer()
-    panel_mod.sla = _Forward(sla)
     timer.wrap(panel_mod, "_ritz_reanalysis", "ritz")
-    timer.wrap(panel_mod.sla, "eigh", "ritz_eigh")
     timer.wrap(panel_mod, "complex_modes", "complex_modes")
     timer.wrap(modal_mod, "eig_top_rows", "complex_eig")
     timer.wrap(response_mod, "moving_green_functions", "green_functions")
@@ -113,10 +99,8 @@ def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -
         total = time.perf_counter() - t
     finally:
         timer.restore()
-        panel_mod.sla = sla
     st = timer.times
-    out = {"total": total, "ritz": st.get("ritz", 0.0), "ritz_eigh": st.get("ritz_eigh", 0.0),
-           "complex_modes": st.get("complex_modes", 0.0), "complex_eig": st.get("complex_eig", 0.0),
+    out = {"total": total, "ritz": st.get("ritz", 0.0), "complex_modes": st.get("complex_modes", 0.0), "complex_eig": st.get("complex_eig", 0.0),
            "green_functions": st.get("green_functions", 0.0)}  # fmt: skip
     out["rest"] = total - out["ritz"] - out["complex_modes"] - out["green_functions"]
     return out

@@ -22,7 +22,8 @@ allocated with all n rows anyway, so another LAPACK that updated more rows would
 the same leading rows (rows of Z are transformed independently; test: the top rows equal the leading rows of the
 full solution). A QR iteration that fails to converge falls back to ``scipy.linalg.eig``. ``dormhr`` and
 ``dlaqr0`` are not wrapped by ``scipy.linalg.lapack``; they are called through ``scipy.linalg.cython_lapack``'s
-exported C functions (the LAPACK scipy itself links), with LAPACK's 32-bit integers.
+exported C functions (the LAPACK scipy itself links; addresses by numba's ``get_cython_function_address``),
+with LAPACK's 32-bit integers.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import numba
 import numpy as np
 import scipy.linalg as sla
 import scipy.linalg.lapack as lapack
+from numba.extending import get_cython_function_address
 
 # dgeev's range for the largest entry, sqrt(safe minimum) / precision (6.7e-139) and its inverse: outside it,
 # the matrix is scaled first
@@ -48,16 +50,7 @@ _dbl_p = ctypes.POINTER(ctypes.c_double)
 @functools.cache
 def _routine(name: str, argtypes: tuple):
     """A LAPACK routine exported by ``scipy.linalg.cython_lapack``, as a ctypes function."""
-    import scipy.linalg.cython_lapack as cython_lapack
-
-    capsule = cython_lapack.__pyx_capi__[name]
-    # local prototypes (not ctypes.pythonapi's shared attributes)
-    get_name = ctypes.PYFUNCTYPE(ctypes.c_char_p, ctypes.py_object)(("PyCapsule_GetName", ctypes.pythonapi))
-    get_pointer = ctypes.PYFUNCTYPE(ctypes.c_void_p, ctypes.py_object, ctypes.c_char_p)(
-        ("PyCapsule_GetPointer", ctypes.pythonapi)
-    )
-    address = get_pointer(capsule, get_name(capsule))
-    return ctypes.CFUNCTYPE(None, *argtypes)(address)
+    return ctypes.CFUNCTYPE(None, *argtypes)(get_cython_function_address("scipy.linalg.cython_lapack", name))
 
 
 def _dlaqr0():
