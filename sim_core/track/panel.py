@@ -455,14 +455,9 @@ def _ritz_setup(basis: CrossingPanel, changed: np.ndarray) -> _RitzSetup:
     Cr[:N, N:] = V0.T @ CS
     Cr[N:, N:] = S.T @ CS
     Cr[N:, :N] = Cr[:N, N:].T
-    dofs = basis._rail_dofs()
-    ok = dofs >= 0
-    Tr = np.concatenate([basis._rail_rows(V0), np.zeros((dofs.size, q))], axis=1)
-    Tr[ok, N:] = S[dofs[ok]]
-    S_raw_rail = np.zeros((dofs.size, S_raw.shape[1]))
-    S_raw_rail[ok] = S_raw[dofs[ok]]
+    Tr = np.concatenate([basis._rail_rows(V0), basis._rail_rows(S)], axis=1)
     return _RitzSetup(S=S, BT=np.concatenate([BV0, B.T @ S], axis=1), BS_raw=B.T @ S_raw, Kr0=Kr,
-                      Cr0=Cr, Tr=Tr, S_raw_rail=S_raw_rail)  # fmt: skip
+                      Cr0=Cr, Tr=Tr, S_raw_rail=basis._rail_rows(S_raw))  # fmt: skip
 
 
 def _ritz_reanalysis(basis: CrossingPanel, fe: FEModel, cutoff: float) -> _Reduced:
