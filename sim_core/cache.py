@@ -5,7 +5,7 @@ version and the cache format version, so a changed input or a new release never 
 Entries are ``.npz`` files written atomically (temporary file in the same directory, then ``os.replace``) and
 carry their own key and a SHA-256 digest of their arrays; both are checked on read. No ``fsync``: the cache
 needs atomicity, not durability — an entry that a crash leaves empty or torn fails the check and is recomputed
-(``fsync`` cost 20 ms per entry, ≈ 1 % of a pad re-analysis).
+(and ``fsync`` was a measurable part of a pad re-analysis).
 A corrupt, truncated or mismatching entry is reported with a warning, deleted and recomputed — never
 silently used.
 

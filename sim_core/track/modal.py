@@ -30,7 +30,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .._progress import progress_bar
-from .._validate import ParameterError, require_in_range, require_int
+from .._validate import ParameterError, finite_array, require_in_range, require_int
 from ._lapack import eig_top_rows, eig_top_rows_reference
 
 
@@ -193,9 +193,12 @@ def complex_modes(omega: np.ndarray, C_reduced: np.ndarray) -> ComplexModes:
     1.7 % and the Green's-function peak by 0.4 % (500 Hz model; the one-off study script
     ``scripts/study_complex_truncation.py`` that measured it is in commit 2d3948b).)
     """
-    omega = np.asarray(omega, dtype=float)
+    omega = finite_array("omega [rad/s]", omega, ndim=1)
+    if omega.size == 0 or not np.all(omega > 0.0):
+        raise ParameterError("omega [rad/s] must hold at least one frequency, all > 0 (the modal reduction "
+                             "needs no rigid-body modes)")  # fmt: skip
     N = omega.size
-    C_r = np.asarray(C_reduced, dtype=float)
+    C_r = finite_array("C_reduced", C_reduced)
     if C_r.shape != (N, N):
         raise ParameterError(f"C_reduced must have shape ({N}, {N}), got {C_r.shape}")
     C_r = 0.5 * (C_r + C_r.T)

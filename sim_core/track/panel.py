@@ -30,7 +30,7 @@ from .parameters import PanelParameters, RailPad
 
 DEFAULT_GREEN_DURATION = 0.1  # s: response point travels 2.8 m at 100 km/h; the response has decayed
 DEFAULT_GREEN_DT = 1.0e-4  # s: Nyquist 5 kHz, well above the 1 kHz modal cutoff
-RITZ_SETUPS_KEPT = 2  # pad sets whose re-analysis set-up a basis panel keeps (≈ 70 MB each at 750 Hz, all pads)
+RITZ_SETUPS_KEPT = 2  # pad sets whose re-analysis set-up a basis panel keeps (≈ 55 MB each at 750 Hz, all pads)
 
 
 def default_excitation_positions(x_tcp: float = 47.2, before: float = 10.0, length: float = 20.0,

@@ -172,3 +172,17 @@ def test_complex_modes_match_a_plain_scipy_eig_reference_on_random_systems(dampi
             pair = cm.weight == 2
             e = e + (np.conj(P[:, pair]) / (1j * w - np.conj(cm.s[pair]))) @ np.conj(cm.psi[:, pair]).T
             assert np.abs(e - ref).max() < 1e-9 * np.abs(ref).max()
+
+
+def test_complex_modes_reject_bad_input_naming_the_argument():
+    from sim_core._validate import ParameterError
+
+    omega = np.array([10.0, 20.0])
+    with pytest.raises(ParameterError, match="C_reduced"):
+        complex_modes(omega, np.array([[1.0, np.nan], [np.nan, 1.0]]))
+    with pytest.raises(ParameterError, match="C_reduced must have shape"):
+        complex_modes(omega, np.eye(3))
+    with pytest.raises(ParameterError, match="omega"):
+        complex_modes(np.array([10.0, np.inf]), np.eye(2))
+    with pytest.raises(ParameterError, match="omega"):
+        complex_modes(np.array([0.0, 10.0]), np.eye(2))
