@@ -182,7 +182,7 @@ def _schur_eigenvectors(T, wr, wi, chunk):  # pragma: no cover - compiled
     ``Yr, Yi`` (n, m) of the eigenvectors (y = 0 below its block). Back-substitution as LAPACK ``dtrevc``
     (same initial vectors of the 2 × 2 blocks, same perturbation ``smin`` of near-singular pivots, rescaling
     against overflow), but for ``chunk`` eigenvectors at a time so that each column of T is read once per chunk
-    rather than once per eigenvector (``dtrevc`` is memory-bound: 0.46 s for n = 1574, this 0.13 s).
+    rather than once per eigenvector (``dtrevc`` is memory-bound: 0.46 s for n = 1574, this 0.19 s; BENCHMARKS.md).
     """
     n = T.shape[0]
     # the diagonal position of each eigenvalue block (1 × 1 real, 2 × 2 complex pair)
