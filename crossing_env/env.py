@@ -79,6 +79,9 @@ Simulation (``fidelity=``, ``stretch=``): ``fidelity`` is a sim_core preset, "de
 Each env instance holds one :class:`~crossing_env.evaluate.EnvSimulator`: track models per pad stiffness
 are cached in memory and on disk (``cache="default"``: ``$CROSSING_SIM_CACHE`` or ``~/.cache/crossing-sim``;
 or a directory; None disables it). The score of a design does not depend on what the env simulated before.
+A pad stiffness no process has analysed yet costs a full pad re-analysis of the track (≈ 8 s at ``default``
+on one core, against ≈ 1 s from the disk cache; BENCHMARKS.md); ``python -m crossing_env.precompute``
+analyses every pad level of a design space into the cache ahead of a run (:mod:`crossing_env.precompute`).
 
 Rendering: ``render_mode="rgb_array"`` returns an (540, 720, 3) uint8 image of the force trace (total,
 wing, nose), wheel trajectory and wing-rail profile of the last passage (:mod:`crossing_env.render`);

@@ -141,6 +141,14 @@ class DesignSpace(_JsonMixin):
         k = lo * (hi / lo) ** ((u + 1.0) / 2.0)
         return float(min(max(round(k / PAD_ROUNDING) * PAD_ROUNDING, lo), hi))
 
+    def pad_level_stiffnesses(self) -> tuple[float, ...]:
+        """The stiffness [N/m] of every pad level, ascending — exactly the values :meth:`pad_stiffness` returns
+        (what :func:`crossing_env.precompute.precompute_pad_levels` analyses ahead of a run)."""
+        if self.pad_levels is None:
+            raise ParameterError("pad_levels is None (a continuous pad scale): there is no finite set of levels")
+        units = -1.0 + 2.0 * np.arange(self.pad_levels) / (self.pad_levels - 1)
+        return tuple(sorted({self.pad_stiffness(float(u)) for u in units}))
+
     # -- unit ↔ design --
     def to_design(self, unit) -> Design:
         """The physical design of a unit vector (components clipped to [-1, 1]; NaN/inf raise)."""

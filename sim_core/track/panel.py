@@ -317,6 +317,14 @@ class CrossingPanel(ModalTrack):
             self._modal_data = ModalData.from_arrays(arrays)
         return self._modal_data
 
+    @property
+    def modal_data_cached(self) -> bool:
+        """True when :attr:`modal_data` is in memory or in the disk cache (the next access loads it instead of
+        computing it). Reading a disk entry verifies it, as :attr:`modal_data` would."""
+        if self._modal_data is not None:
+            return True
+        return self._cache.load("track-modal-data", self._modal_key()) is not None
+
     def _compute_modal_data(self) -> dict[str, np.ndarray]:
         red = self._reduced()
         cm = complex_modes(red.omega, red.C_reduced)

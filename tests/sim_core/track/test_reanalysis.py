@@ -9,7 +9,7 @@ from sim_core._validate import ParameterError
 from sim_core.track import CrossingPanel, PadZone, PanelParameters, RailPad
 from sim_core.track.response import modal_static_compliance
 
-from .conftest import SMALL_GEOMETRY, SMALL_MODAL
+from .conftest import SMALL_GEOMETRY, SMALL_MODAL, small_panel
 
 FOUR_ZONES = (
     PadZone("z1", 71, 74, RailPad(120e6, 18e3)),
@@ -176,3 +176,23 @@ def test_ritz_setup_is_shared_by_every_stiffness_of_the_same_pads_and_changes_no
     b_fresh = fresh().with_pad_stiffness({"z2": 200e6, "z3": 90e6})
     for name in ("s", "a", "w", "theta"):
         assert np.array_equal(getattr(b.modal_data, name), getattr(b_fresh.modal_data, name))
+
+
+def test_modal_data_cached_tells_load_from_compute(tmp_path, monkeypatch):
+    from sim_core.track import panel as panel_module
+
+    base = small_panel(cache=str(tmp_path))
+    assert not base.modal_data_cached
+    base.modal_data
+    assert base.modal_data_cached
+    soft = base.with_pad_stiffness(0.7 * base.pad_zones["transition"].stiffness)
+    assert not soft.modal_data_cached
+    md = soft.modal_data
+    assert soft.modal_data_cached
+    # a fresh panel with the same cache finds both on disk and loads them without an eigen-solution
+    fresh = small_panel(cache=str(tmp_path))
+    again = fresh.with_pad_stiffness(0.7 * fresh.pad_zones["transition"].stiffness)
+    assert fresh.modal_data_cached and again.modal_data_cached
+    monkeypatch.setattr(panel_module, "complex_modes", None)  # a TypeError if it were called
+    np.testing.assert_array_equal(again.modal_data.s, md.s)
+    assert not small_panel(cache=None).modal_data_cached
