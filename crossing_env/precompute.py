@@ -86,9 +86,11 @@ class PadLevelResult:
 def _analyse(sim: Simulator, fidelity: str, stiffness: float) -> PadLevelResult:
     """Make the modal data of the track at ``stiffness`` [N/m] available (in ``sim``'s disk cache)."""
     t0 = time.perf_counter()
-    track = sim.track(Scenario(pad_stiffness=stiffness, fidelity=fidelity))
+    scenario = Scenario(pad_stiffness=stiffness, fidelity=fidelity)
+    track = sim.track(scenario)
     status = "cached" if track.modal_data_cached else "computed"
     track.modal_data
+    sim.release_track(scenario)  # it is on disk now; memory stays bounded for any number of levels
     return PadLevelResult(float(stiffness), status, time.perf_counter() - t0)
 
 

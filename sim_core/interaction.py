@@ -217,6 +217,13 @@ class Simulator:
                     {z: pad.stiffness * ratio for z, pad in base.pad_zones.items()})
         return self._panels[key]
 
+    def release_track(self, scenario: Scenario) -> None:
+        """Drop the track model of ``scenario``'s pad stiffness from memory (a disk-cached model reloads on the
+        next use). The reference-stiffness panel, the basis of every pad re-analysis, is kept."""
+        key = (scenario.fidelity_settings.max_frequency, float(scenario.pad_stiffness))
+        if self._fixed_track is None and key[1] != REFERENCE_PAD_STIFFNESS:
+            self._panels.pop(key, None)
+
     def geometry(self, scenario: Scenario, max_approach: float | None = None) -> ContactGeometry:
         """The contact geometry of a scenario (``max_approach`` [m] overrides the fidelity's grid reach)."""
         fid = scenario.fidelity_settings

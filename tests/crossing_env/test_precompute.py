@@ -3,6 +3,8 @@ loads (no eigen-solution in the env afterwards), and bad configurations are refu
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import subprocess
 import sys
 
@@ -12,6 +14,8 @@ import pytest
 from crossing_env import CrossingDesignEnv, DesignSpace
 from crossing_env.precompute import PadPrecomputeConfig, precompute_pad_levels
 from sim_core._validate import ParameterError
+from sim_core.cache import DiskCache, default_cache_dir
+from sim_core.interaction import Scenario, Simulator
 from sim_core.track import panel as panel_module
 
 from ..conftest import REPO
@@ -55,23 +59,42 @@ def test_cli_bad_argument_exits_2():
     assert r.returncode == 2 and "workers" in r.stderr
 
 
+def _scratch_cache(tmp_path, stiffnesses, fidelity):
+    """A cache directory with every entry of the session's cache (hard links: the reference track models need
+    not be analysed again) except the modal data of ``stiffnesses``, which the test must compute itself."""
+    source = default_cache_dir()
+    scratch = tmp_path / "cache"
+    for f in source.rglob("*") if source.exists() else ():
+        if f.is_file():
+            target = scratch / f.relative_to(source)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.link(f, target)
+    sim = Simulator(cache=str(scratch))
+    for k in stiffnesses:
+        track = sim.track(Scenario(pad_stiffness=k, fidelity=fidelity))
+        if track.modal_data_cached:  # left by an earlier run into a persistent cache
+            os.remove(DiskCache(scratch).path("track-modal-data", track._modal_key()))
+    return scratch
+
+
 @pytest.mark.slow
-def test_precomputed_levels_are_loaded_by_the_env(monkeypatch):
-    # levels no other test uses (130 and 150 kN/mm), into the session's cache; "fast" has the test fidelity's
-    # 300 Hz track model, so the env at TEST_FIDELITY uses the same track models
-    cfg = PadPrecomputeConfig(fidelity="fast", pad_range=(130e6, 150e6), pad_levels=2, workers=2)
+def test_precomputed_levels_are_loaded_by_the_env(tmp_path, monkeypatch):
+    # "fast" has the test fidelity's 300 Hz track model, so the env at TEST_FIDELITY uses the same track models
+    levels, pad_range = [130e6, 150e6], (130e6, 150e6)
+    cache = str(_scratch_cache(tmp_path, levels, "fast"))
+    cfg = PadPrecomputeConfig(fidelity="fast", pad_range=pad_range, pad_levels=2, workers=2, cache_dir=cache)
     first = precompute_pad_levels(cfg)
-    assert [r.stiffness for r in first] == [130e6, 150e6]
+    assert [r.stiffness for r in first] == levels
     assert [r.status for r in first] == ["computed", "computed"]
-    again = precompute_pad_levels(PadPrecomputeConfig(fidelity="fast", pad_range=(130e6, 150e6), pad_levels=2))
+    again = precompute_pad_levels(dataclasses.replace(cfg, workers=1))
     assert [r.status for r in again] == ["cached", "cached"]
 
     def no_eigen_solution(*args, **kwargs):
         raise AssertionError("the env computed complex modes although the level was precomputed")
 
     monkeypatch.setattr(panel_module, "complex_modes", no_eigen_solution)
-    env = CrossingDesignEnv("pad_stiffness", fidelity=TEST_FIDELITY, stretch=TEST_STRETCH, pad_range=(130e6, 150e6),
-                            pad_levels=2, scenarios="reference")  # fmt: skip
+    env = CrossingDesignEnv("pad_stiffness", fidelity=TEST_FIDELITY, stretch=TEST_STRETCH, pad_range=pad_range,
+                            pad_levels=2, scenarios="reference", cache=cache)  # fmt: skip
     for action, k in ((-1.0, 130e6), (1.0, 150e6)):
         env.reset(seed=0)
         _, reward, _, _, info = env.step(np.array([action], np.float32))

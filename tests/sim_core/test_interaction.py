@@ -149,3 +149,14 @@ def test_results_do_not_depend_on_what_the_simulator_did_before():
     simulate(Scenario(x_start=44.0, distance=4.5, fidelity=FAST, speed=15.0), simulator=used)  # fills caches
     again = simulate(sc, simulator=used)
     assert np.array_equal(fresh.contact_force, again.contact_force)
+
+
+def test_release_track_drops_a_pad_variant_but_keeps_the_reference_panel():
+    sim = Simulator()
+    ref, soft = Scenario(fidelity="fast"), Scenario(pad_stiffness=200e6, fidelity="fast")
+    t_ref, t_soft = sim.track(ref), sim.track(soft)  # panels are lazy: nothing is analysed here
+    assert sim.track(soft) is t_soft and t_soft is not t_ref
+    sim.release_track(soft)
+    assert sim.track(soft) is not t_soft
+    sim.release_track(ref)
+    assert sim.track(ref) is t_ref
