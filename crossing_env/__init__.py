@@ -17,7 +17,9 @@ rail-pad stiffness), built on :mod:`sim_core`.
 * :mod:`crossing_env.evaluate` — ``evaluate(design, scenarios) -> EvaluationResult``, the one scoring function
   used by the env and by black-box optimisers (:class:`DesignObjective`), with the robust scenario set;
 * :mod:`crossing_env.spaces` — action ↔ design scaling, scenario distribution, observation layout;
-* :mod:`crossing_env.render` — the ``rgb_array`` frame.
+* :mod:`crossing_env.render` — the ``rgb_array`` frame;
+* :mod:`crossing_env.precompute` — analyse the track at every pad level ahead of a run
+  (``python -m crossing_env.precompute``), so that no pad step has to.
 
 Importing this package registers the environment ids with Gymnasium (idempotently; nothing happens when
 gymnasium is not installed — ``evaluate`` needs only sim_core). Gymnasium 1.x loads no entry-point plugins,
