@@ -14,7 +14,9 @@ finite set, so they can all be analysed once, in parallel, before training or op
 Afterwards every env (in any process) that uses the same cache directory (``$CROSSING_SIM_CACHE`` or
 ``~/.cache/crossing-sim``), fidelity and pad levels loads the track models instead of computing them.
 The modal data are exactly what the env would have computed (same cache keys: the same :class:`Simulator`
-track path at the same snapped stiffness values, :meth:`DesignSpace.pad_level_stiffnesses`).
+track path at the same snapped stiffness values, :meth:`DesignSpace.pad_level_stiffnesses`). At ``paper``
+fidelity (the Green's-function engine) the moving Green's-function tables, one per speed, are still computed by
+the passages that need them (≈ 0.7 s each at 1000 excitation positions).
 """
 
 from __future__ import annotations
