@@ -25,6 +25,10 @@ def add_simulation_arguments(ap: argparse.ArgumentParser, *, scenarios: Sequence
     ap.add_argument("--stretch", default="paper", choices=STRETCH_NAMES,
                     help="paper: 37.2-57.2 m (default); short: 45-50 m")  # fmt: skip
     ap.add_argument("--n-control", type=int, default=6, help="wing-rail control points")
+    if design:
+        ap.add_argument("--precompute-pads", action="store_true",
+                        help="first analyse the track at every pad level into the disk cache (pad designs only; "
+                             "python -m crossing_env.precompute)")  # fmt: skip
 
 
 def validate_simulation_fields(cfg, scenarios: Sequence[str], design: bool = True) -> None:
@@ -37,6 +41,17 @@ def validate_simulation_fields(cfg, scenarios: Sequence[str], design: bool = Tru
     require_choice("fidelity", cfg.fidelity, tuple(sorted(FIDELITY)))
     require_choice("stretch", cfg.stretch, STRETCH_NAMES)
     require_int("n_control", cfg.n_control, minimum=1)
+
+
+def precompute_pads_if_asked(cfg, workers: int):
+    """With ``cfg.precompute_pads`` and a design that has the pad lever, analyse the track at every pad level of
+    the env's default design space at ``cfg.fidelity`` with ``workers`` processes before the run
+    (:mod:`crossing_env.precompute`); returns its per-level results, or None when nothing was asked or needed."""
+    if not getattr(cfg, "precompute_pads", False) or cfg.design not in ("pad_stiffness", "both"):
+        return None
+    from crossing_env import precompute
+
+    return precompute.precompute_pad_levels(precompute.PadPrecomputeConfig(fidelity=cfg.fidelity, workers=workers))
 
 
 def config_from_args(cls, args: argparse.Namespace, **values: Any):

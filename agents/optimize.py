@@ -3,6 +3,7 @@
     python -m agents.optimize --method {cma,optuna,de,random} --design {wing_rail,pad_stiffness,both}
                               --budget N --seed S --out DIR [--scenarios robust|reference] [--fidelity default]
                               [--stretch paper|short] [--workers 2 | --dask [ADDRESS]] [--n-control 6]
+                              [--precompute-pads]
 
 Writes ``DIR/history.csv`` (every evaluation: design in the unit box, objective, best so far, impact ratios),
 ``DIR/best.json`` (the best design in SI units, its objective and the nominal design's, the comparison
@@ -30,7 +31,13 @@ from sim_core._validate import ParameterError, require_choice, require_int
 
 from .optimizers import OPTIMIZERS, Bounds, OptimizerError, make_optimizer
 
-from ._cli import add_simulation_arguments, config_from_args, run_main, validate_simulation_fields
+from ._cli import (
+    add_simulation_arguments,
+    config_from_args,
+    precompute_pads_if_asked,
+    run_main,
+    validate_simulation_fields,
+)
 
 SCENARIOS = ("robust", "reference")
 
@@ -51,6 +58,7 @@ class OptimizeConfig:
     workers: int = 2
     dask: str | None = None  # "" = local cluster, else a scheduler address
     plots: bool = True
+    precompute_pads: bool = False
 
     def __post_init__(self):
         require_choice("method", self.method, tuple(sorted(OPTIMIZERS)))
@@ -82,6 +90,7 @@ def run(cfg: OptimizeConfig) -> dict:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2))
+    precompute_pads_if_asked(cfg, workers=cfg.workers)
     obj = objective_for(cfg)
     names = tuple(f"u{i}" for i in range(obj.dim))
     bounds = Bounds(tuple(-np.ones(obj.dim)), tuple(np.ones(obj.dim)), names)

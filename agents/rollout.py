@@ -4,6 +4,7 @@ trained model.
     python -m agents.rollout --policy {nominal,random,FILE.json,MODEL.zip} --episodes N --out DIR
                              [--design wing_rail] [--seed 0] [--scenarios random|reference|robust]
                              [--fidelity default] [--stretch paper|short] [--horizon 1] [--redesign-step 0.25]
+                             [--precompute-pads]
 
 ``FILE.json``: a :class:`crossing_env.Design` (``Design.to_json``), a list of designs (used in turn, one per
 step), an ``agents.optimize`` ``best.json``, or ``{"actions": [[...], ...]}`` — raw actions fed to
@@ -31,7 +32,13 @@ import numpy as np
 
 from sim_core._validate import ParameterError, require_in_range, require_int
 
-from ._cli import add_simulation_arguments, config_from_args, run_main, validate_simulation_fields
+from ._cli import (
+    add_simulation_arguments,
+    config_from_args,
+    precompute_pads_if_asked,
+    run_main,
+    validate_simulation_fields,
+)
 
 SCENARIOS = ("random", "reference", "robust")
 
@@ -49,6 +56,7 @@ class RolloutConfig:
     horizon: int = 1
     redesign_step: float = 0.25
     n_control: int = 6
+    precompute_pads: bool = False
 
     def __post_init__(self):
         validate_simulation_fields(self, SCENARIOS)
@@ -114,6 +122,7 @@ def run(cfg: RolloutConfig) -> Path:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2))
+    precompute_pads_if_asked(cfg, workers=1)
     env = gym.make("crossing_env:CrossingDesign-v0", design=cfg.design, n_control=cfg.n_control,
                    scenarios=cfg.scenarios, fidelity=cfg.fidelity, stretch=cfg.stretch, horizon=cfg.horizon,
                    redesign_step=cfg.redesign_step)  # fmt: skip

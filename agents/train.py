@@ -3,6 +3,7 @@
     python -m agents.train --algo {ppo,sac} --design {wing_rail,pad_stiffness,both} --total-timesteps N
                            --seed S --out DIR [--n-envs 2] [--scenarios random|reference|robust]
                            [--fidelity default] [--stretch paper|short] [--eval-freq 0] [--checkpoint-freq 0]
+                           [--precompute-pads]
 
 Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation statistics, needed to run the
 policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
@@ -24,7 +25,13 @@ from pathlib import Path
 
 from sim_core._validate import require_choice, require_int
 
-from ._cli import add_simulation_arguments, config_from_args, run_main, validate_simulation_fields
+from ._cli import (
+    add_simulation_arguments,
+    config_from_args,
+    precompute_pads_if_asked,
+    run_main,
+    validate_simulation_fields,
+)
 
 SCENARIOS = ("random", "reference", "robust")
 from .rl.factory import ALGOS, make_vec_env
@@ -47,6 +54,7 @@ class TrainConfig:
     eval_episodes: int = 3
     checkpoint_freq: int = 0
     progress_bar: bool = True
+    precompute_pads: bool = False
 
     def __post_init__(self):
         validate_simulation_fields(self, SCENARIOS)
@@ -89,6 +97,7 @@ def run(cfg: TrainConfig) -> dict:
     out = Path(cfg.out)
     (out / "logs").mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(dataclasses.asdict(cfg), indent=2))
+    precompute_pads_if_asked(cfg, workers=cfg.n_envs)
     set_random_seed(cfg.seed)
     venv = make_vec_env(cfg.n_envs, seed=cfg.seed, vec=cfg.vec, monitor_dir=out / "logs", **env_kwargs(cfg))
     venv = VecNormalize(venv, norm_obs=True, norm_reward=False)

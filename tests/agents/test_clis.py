@@ -219,3 +219,32 @@ def test_headline_study_end_to_end(tmp_path):
     assert float(rows[2]["verified_objective"]) == pytest.approx(float(rows[2]["search_objective"]), rel=1e-6)
     for f in ("headline.md", "scenarios.md", "history.png", "profiles.png", "force_traces.png", "config.json"):
         assert (out / f).exists(), f
+
+
+@pytest.mark.parametrize("module", ["agents.optimize", "agents.train", "agents.rollout"])
+def test_precompute_pads_flag_reaches_the_run(module, monkeypatch):
+    """--precompute-pads analyses the env's pad levels at the run's fidelity with the run's processes, and only
+    for designs that have the pad lever (the precomputation itself: tests/crossing_env/test_precompute.py)."""
+    import importlib
+
+    from agents import _cli
+    from crossing_env import precompute
+
+    mod = importlib.import_module(module)
+    cls = {"agents.optimize": "OptimizeConfig", "agents.train": "TrainConfig", "agents.rollout": "RolloutConfig"}
+    required = {"agents.optimize": ["--method", "random", "--budget", "4", "--out", "x"],
+                "agents.train": ["--algo", "ppo", "--total-timesteps", "4", "--out", "x"],
+                "agents.rollout": ["--policy", "nominal", "--episodes", "1", "--out", "x"]}[module]  # fmt: skip
+    calls = []
+    monkeypatch.setattr(precompute, "precompute_pad_levels", lambda config: calls.append(config) or [])
+    for design, flag, expected in (("pad_stiffness", True, 1), ("both", True, 1), ("wing_rail", True, 0),
+                                   ("pad_stiffness", False, 0)):  # fmt: skip
+        args = mod.build_parser().parse_args([*required, "--design", design, "--fidelity", "fast",
+                                              *(["--precompute-pads"] if flag else [])])  # fmt: skip
+        cfg = _cli.config_from_args(getattr(mod, cls[module]), args)
+        assert cfg.precompute_pads is flag
+        calls.clear()
+        _cli.precompute_pads_if_asked(cfg, workers=2)
+        assert len(calls) == expected
+        if expected:
+            assert calls[0].fidelity == "fast" and calls[0].workers == 2 and calls[0].pad_levels == 25
