@@ -11,6 +11,13 @@ silently used.
 
 Location: ``$CROSSING_SIM_CACHE`` if set (set it to ``off`` to disable caching), otherwise
 ``$XDG_CACHE_HOME/crossing-sim`` or ``~/.cache/crossing-sim``.
+
+Size: bounded, least recently used entries first. After each write the entries (``*.npz`` of every kind) are
+summed and, above the limit, the ones least recently written or read are deleted until the cache is at 90 % of
+it (a read marks an entry used by its modification time). Limit: ``$CROSSING_SIM_CACHE_MAX_GB`` (GB = 10⁹
+bytes; ``unlimited`` for none), default :data:`DEFAULT_MAX_GB` — a track model's modal data are ≈ 20 MB at
+the ``default`` fidelity, so e.g. an env on a continuous pad-stiffness scale would otherwise add 20 MB with
+every new stiffness. The entry just written is never deleted; an evicted entry is recomputed when needed again.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ from . import __version__
 
 CACHE_FORMAT_VERSION = 1
 ENV_VAR = "CROSSING_SIM_CACHE"
+MAX_GB_ENV_VAR = "CROSSING_SIM_CACHE_MAX_GB"
+DEFAULT_MAX_GB = 10.0  # all 25 env pad levels at default fidelity take 0.55 GB, the paper study's models less
 _DISABLED = {"off", "none", "0", "false", "no"}
 
 
@@ -132,13 +141,49 @@ def default_cache_dir() -> Path | None:
     return Path(base) / "crossing-sim"
 
 
-class DiskCache:
-    """Atomic, verified ``.npz`` store. ``DiskCache(None)`` is a disabled cache (always misses)."""
+def _touch(path: Path) -> None:
+    """Mark an entry used now (its mtime orders the eviction); a read-only cache just keeps its order."""
+    try:
+        os.utime(path)
+    except OSError:
+        pass
 
-    def __init__(self, directory: str | os.PathLike | None = "default"):
+
+def default_max_bytes() -> float | None:
+    """The size limit [bytes] from ``$CROSSING_SIM_CACHE_MAX_GB`` (default :data:`DEFAULT_MAX_GB`; ``None``
+    for ``unlimited``). A value that is not a positive number raises ValueError naming the variable."""
+    raw = os.environ.get(MAX_GB_ENV_VAR)
+    if raw is None or not raw.strip():
+        return DEFAULT_MAX_GB * 1e9
+    if raw.strip().lower() in ("unlimited", "none", "inf"):
+        return None
+    try:
+        gb = float(raw)
+    except ValueError:
+        gb = math.nan
+    if not (math.isfinite(gb) and gb > 0.0):
+        raise ValueError(f"${MAX_GB_ENV_VAR} must be a positive number of GB or 'unlimited', got {raw!r}")
+    return gb * 1e9
+
+
+class DiskCache:
+    """Atomic, verified ``.npz`` store. ``DiskCache(None)`` is a disabled cache (always misses).
+
+    ``max_bytes``: size limit (least recently used entries are deleted beyond it, module docstring);
+    ``"default"`` reads ``$CROSSING_SIM_CACHE_MAX_GB``, ``None`` means unlimited.
+    """
+
+    def __init__(self, directory: str | os.PathLike | None = "default", max_bytes: float | None | str = "default"):
         if directory == "default":
             directory = default_cache_dir()
         self.directory = None if directory is None else Path(directory)
+        if isinstance(max_bytes, str):
+            if max_bytes != "default":
+                raise ValueError(f"max_bytes must be a number of bytes, None or 'default', got {max_bytes!r}")
+            max_bytes = default_max_bytes()
+        elif max_bytes is not None and not (math.isfinite(max_bytes) and max_bytes > 0):
+            raise ValueError(f"max_bytes must be > 0 (or None: unlimited), got {max_bytes!r}")
+        self.max_bytes = max_bytes
 
     @property
     def enabled(self) -> bool:
@@ -164,6 +209,7 @@ class DiskCache:
                 raise ValueError("key mismatch (stale or misplaced entry)")
             if stored_digest != _digest(arrays):
                 raise ValueError("digest mismatch (corrupt entry)")
+            _touch(path)
             return arrays
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             warnings.warn(f"cache entry {path} is unusable ({exc}); recomputing", CacheWarning, stacklevel=2)
@@ -193,7 +239,50 @@ class DiskCache:
             except OSError:
                 pass
             raise
+        if self.max_bytes is not None:
+            self.evict(keep=path)
         return path
+
+    def entries(self) -> list[tuple[Path, int, float]]:
+        """Every entry as ``(path, size [bytes], last use [mtime])`` (entries another process is removing are
+        skipped)."""
+        out = []
+        if not self.enabled or not self.directory.exists():
+            return out
+        for kind_dir in self.directory.iterdir():
+            if not kind_dir.is_dir():
+                continue
+            for entry in os.scandir(kind_dir):
+                if entry.name.endswith(".npz") and not entry.name.startswith(".tmp-"):
+                    try:
+                        st = entry.stat()
+                    except FileNotFoundError:
+                        continue
+                    out.append((Path(entry.path), st.st_size, st.st_mtime))
+        return out
+
+    def evict(self, keep: Path | None = None) -> int:
+        """Delete least recently used entries while the cache exceeds ``max_bytes``, down to 90 % of it (never
+        ``keep``); returns the number of entries deleted."""
+        if not self.enabled or self.max_bytes is None:
+            return 0
+        entries = self.entries()
+        total = sum(size for _, size, _ in entries)
+        if total <= self.max_bytes:
+            return 0
+        deleted = 0
+        for path, size, _ in sorted(entries, key=lambda e: e[2]):
+            if total <= 0.9 * self.max_bytes:
+                break
+            if keep is not None and path == keep:
+                continue
+            try:
+                path.unlink()
+            except FileNotFoundError:  # another process evicted it first
+                pass
+            total -= size
+            deleted += 1
+        return deleted
 
     def get_or_compute(
         self, kind: str, inputs: Any, compute: Callable[[], Mapping[str, np.ndarray]]

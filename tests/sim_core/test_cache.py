@@ -89,3 +89,48 @@ def test_precomputed_canonical_inputs_give_the_same_key():
     assert cache_key("k", inputs) == expected
     assert cache_key("k", CanonicalInputs(inputs)) == expected
     assert cache_key("other", CanonicalInputs(inputs)) != expected
+
+
+def _entry(n_floats: int) -> dict:
+    return {"a": np.arange(n_floats, dtype=float)}
+
+
+def test_size_limit_evicts_least_recently_used_entries(tmp_path):
+    probe = DiskCache(tmp_path / "probe", max_bytes=None)
+    size = probe.store("k", "probe", _entry(10_000)).stat().st_size  # ≈ 80 kB per entry
+    cache = DiskCache(tmp_path / "c", max_bytes=3.5 * size)
+    now = os.path.getmtime(probe.path("k", "probe"))
+    for i, name in enumerate("abc"):  # written in this order, a long ago
+        cache.store("k", name, _entry(10_000))
+        os.utime(cache.path("k", name), (now - 100 + i, now - 100 + i))
+    assert {p.stem for p, _, _ in cache.entries()} == {"a", "b", "c"}
+    assert cache.load("k", "a") is not None  # a read makes "a" the most recently used
+    cache.store("k", "d", _entry(10_000))  # 4 entries > 3.5: evict down to 90 % (3.15): the oldest, "b"
+    assert {p.stem for p, _, _ in cache.entries()} == {"a", "c", "d"}
+    assert cache.load("k", "b") is None
+    assert sum(s for _, s, _ in cache.entries()) <= 3.5 * size
+
+
+def test_an_entry_larger_than_the_limit_is_kept_and_displaces_the_rest(tmp_path):
+    cache = DiskCache(tmp_path, max_bytes=50_000)
+    cache.store("k", "small", _entry(1_000))
+    cache.store("other-kind", "big", _entry(20_000))  # 160 kB > limit: everything else goes, not this one
+    assert [p.stem for p, _, _ in cache.entries()] == ["big"]
+    np.testing.assert_array_equal(cache.load("other-kind", "big")["a"], np.arange(20_000.0))
+
+
+def test_size_limit_from_environment(monkeypatch, tmp_path):
+    from sim_core.cache import DEFAULT_MAX_GB
+
+    monkeypatch.delenv("CROSSING_SIM_CACHE_MAX_GB", raising=False)
+    assert DiskCache(tmp_path).max_bytes == DEFAULT_MAX_GB * 1e9
+    monkeypatch.setenv("CROSSING_SIM_CACHE_MAX_GB", "0.5")
+    assert DiskCache(tmp_path).max_bytes == 0.5e9
+    monkeypatch.setenv("CROSSING_SIM_CACHE_MAX_GB", "unlimited")
+    assert DiskCache(tmp_path).max_bytes is None
+    for bad in ("-1", "0", "nan", "lots"):
+        monkeypatch.setenv("CROSSING_SIM_CACHE_MAX_GB", bad)
+        with pytest.raises(ValueError, match="CROSSING_SIM_CACHE_MAX_GB"):
+            DiskCache(tmp_path)
+    with pytest.raises(ValueError, match="max_bytes"):
+        DiskCache(tmp_path, max_bytes=-5)
