@@ -12,9 +12,10 @@ silently used.
 Location: ``$CROSSING_SIM_CACHE`` if set (set it to ``off`` to disable caching), otherwise
 ``$XDG_CACHE_HOME/crossing-sim`` or ``~/.cache/crossing-sim``.
 
-Size: bounded, least recently used entries first. After each write the entries (``*.npz`` of every kind) are
-summed and, above the limit, the ones least recently written or read are deleted until the cache is at 90 % of
-it (a read marks an entry used by its modification time). Limit: ``$CROSSING_SIM_CACHE_MAX_GB`` (GB = 10⁹
+Size: bounded, least recently used entries first. After each write the entries (the ``<SHA-256 key>.npz``
+files in the kind folders; nothing else in the directory is counted or touched) are summed and, above the
+limit, the ones least recently written or read are deleted until the cache is at 90 % of it (a read marks an
+entry used by its modification time). Limit: ``$CROSSING_SIM_CACHE_MAX_GB`` (GB = 10⁹
 bytes; ``unlimited`` for none), default :data:`DEFAULT_MAX_GB` — a track model's modal data are ≈ 20 MB at
 the ``default`` fidelity, so e.g. an env on a continuous pad-stiffness scale would otherwise add 20 MB with
 every new stiffness. The entry just written is never deleted; an evicted entry is recomputed when needed again.
@@ -28,6 +29,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import tempfile
 import warnings
 import zipfile
@@ -41,6 +43,7 @@ from . import __version__
 CACHE_FORMAT_VERSION = 1
 ENV_VAR = "CROSSING_SIM_CACHE"
 MAX_GB_ENV_VAR = "CROSSING_SIM_CACHE_MAX_GB"
+_ENTRY_NAME = re.compile(r"[0-9a-f]{64}\.npz")  # <SHA-256 key>.npz: what store() writes
 DEFAULT_MAX_GB = 10.0  # all 25 env pad levels at default fidelity take 0.55 GB, the paper study's models less
 _DISABLED = {"off", "none", "0", "false", "no"}
 
@@ -244,7 +247,8 @@ class DiskCache:
         return path
 
     def entries(self) -> list[tuple[Path, int, float]]:
-        """Every entry as ``(path, size [bytes], last use [mtime])`` (entries another process is removing are
+        """Every entry as ``(path, size [bytes], last use [mtime])``: the files named ``<64 hex digits>.npz`` in
+        the kind folders (nothing else in the directory is touched; entries another process is removing are
         skipped)."""
         out = []
         if not self.enabled or not self.directory.exists():
@@ -253,7 +257,7 @@ class DiskCache:
             if not kind_dir.is_dir():
                 continue
             for entry in os.scandir(kind_dir):
-                if entry.name.endswith(".npz") and not entry.name.startswith(".tmp-"):
+                if _ENTRY_NAME.fullmatch(entry.name):  # only this cache's own files, whatever else is there
                     try:
                         st = entry.stat()
                     except FileNotFoundError:

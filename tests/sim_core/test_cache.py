@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import os
 
 import numpy as np
@@ -95,28 +96,48 @@ def _entry(n_floats: int) -> dict:
     return {"a": np.arange(n_floats, dtype=float)}
 
 
+def _key(name: str) -> str:
+    return hashlib.sha256(name.encode()).hexdigest()  # entries are named by a SHA-256 key
+
+
 def test_size_limit_evicts_least_recently_used_entries(tmp_path):
     probe = DiskCache(tmp_path / "probe", max_bytes=None)
-    size = probe.store("k", "probe", _entry(10_000)).stat().st_size  # ≈ 80 kB per entry
+    size = probe.store("k", _key("probe"), _entry(10_000)).stat().st_size  # ≈ 80 kB per entry
     cache = DiskCache(tmp_path / "c", max_bytes=3.5 * size)
-    now = os.path.getmtime(probe.path("k", "probe"))
+    now = os.path.getmtime(probe.path("k", _key("probe")))
     for i, name in enumerate("abc"):  # written in this order, a long ago
-        cache.store("k", name, _entry(10_000))
-        os.utime(cache.path("k", name), (now - 100 + i, now - 100 + i))
-    assert {p.stem for p, _, _ in cache.entries()} == {"a", "b", "c"}
-    assert cache.load("k", "a") is not None  # a read makes "a" the most recently used
-    cache.store("k", "d", _entry(10_000))  # 4 entries > 3.5: evict down to 90 % (3.15): the oldest, "b"
-    assert {p.stem for p, _, _ in cache.entries()} == {"a", "c", "d"}
-    assert cache.load("k", "b") is None
+        cache.store("k", _key(name), _entry(10_000))
+        os.utime(cache.path("k", _key(name)), (now - 100 + i, now - 100 + i))
+    names = {_key(n): n for n in "abcd"}
+    assert {names[p.stem] for p, _, _ in cache.entries()} == {"a", "b", "c"}
+    assert cache.load("k", _key("a")) is not None  # a read makes "a" the most recently used
+    cache.store("k", _key("d"), _entry(10_000))  # 4 entries > 3.5: evict down to 90 % (3.15): the oldest, "b"
+    assert {names[p.stem] for p, _, _ in cache.entries()} == {"a", "c", "d"}
+    assert cache.load("k", _key("b")) is None
     assert sum(s for _, s, _ in cache.entries()) <= 3.5 * size
 
 
 def test_an_entry_larger_than_the_limit_is_kept_and_displaces_the_rest(tmp_path):
     cache = DiskCache(tmp_path, max_bytes=50_000)
-    cache.store("k", "small", _entry(1_000))
-    cache.store("other-kind", "big", _entry(20_000))  # 160 kB > limit: everything else goes, not this one
-    assert [p.stem for p, _, _ in cache.entries()] == ["big"]
-    np.testing.assert_array_equal(cache.load("other-kind", "big")["a"], np.arange(20_000.0))
+    cache.store("k", _key("small"), _entry(1_000))
+    cache.store("other-kind", _key("big"), _entry(20_000))  # 160 kB > limit: everything else goes, not this one
+    assert [p.stem for p, _, _ in cache.entries()] == [_key("big")]
+    np.testing.assert_array_equal(cache.load("other-kind", _key("big"))["a"], np.arange(20_000.0))
+
+
+def test_eviction_touches_only_the_caches_own_files(tmp_path):
+    # a cache directory pointed at a folder that holds other data: those files are neither counted nor deleted
+    (tmp_path / "data").mkdir()
+    foreign = [tmp_path / "data" / "results.npz", tmp_path / "data" / f"{_key('x')}.npz.bak", tmp_path / "notes.npz"]
+    for f in foreign:
+        with open(f, "wb") as fh:  # (np.savez on a path would append ".npz" to the .bak name)
+            np.savez(fh, a=np.zeros(50_000))
+    cache = DiskCache(tmp_path, max_bytes=50_000)
+    for name in "abc":
+        cache.store("k", _key(name), _entry(2_000))
+    assert all(f.exists() for f in foreign)
+    assert {p.stem for p, _, _ in cache.entries()} <= {_key(n) for n in "abc"}
+    assert sum(s for _, s, _ in cache.entries()) <= 50_000
 
 
 def test_size_limit_from_environment(monkeypatch, tmp_path):
