@@ -204,7 +204,7 @@ class Simulator:
             if scenario.pad_stiffness != REFERENCE_PAD_STIFFNESS:
                 raise ParameterError("Scenario.pad_stiffness cannot be changed for an imported (fixed) track model")
             return self._fixed_track
-        key = (fid.max_frequency, float(scenario.pad_stiffness))
+        key = self._track_key(scenario)
         if key not in self._panels:
             base_key = (fid.max_frequency, REFERENCE_PAD_STIFFNESS)
             if base_key not in self._panels:
@@ -217,12 +217,16 @@ class Simulator:
                     {z: pad.stiffness * ratio for z, pad in base.pad_zones.items()})
         return self._panels[key]
 
+    @staticmethod
+    def _track_key(scenario: Scenario) -> tuple[float, float]:
+        """What a crossing-panel track model depends on: the fidelity's frequency range and the pad stiffness."""
+        return (scenario.fidelity_settings.max_frequency, float(scenario.pad_stiffness))
+
     def release_track(self, scenario: Scenario) -> None:
         """Drop the track model of ``scenario``'s pad stiffness from memory (a disk-cached model reloads on the
         next use). The reference-stiffness panel, the basis of every pad re-analysis, is kept."""
-        key = (scenario.fidelity_settings.max_frequency, float(scenario.pad_stiffness))
-        if self._fixed_track is None and key[1] != REFERENCE_PAD_STIFFNESS:
-            self._panels.pop(key, None)
+        if self._fixed_track is None and scenario.pad_stiffness != REFERENCE_PAD_STIFFNESS:
+            self._panels.pop(self._track_key(scenario), None)
 
     def geometry(self, scenario: Scenario, max_approach: float | None = None) -> ContactGeometry:
         """The contact geometry of a scenario (``max_approach`` [m] overrides the fidelity's grid reach)."""

@@ -320,10 +320,12 @@ class CrossingPanel(ModalTrack):
     @property
     def modal_data_cached(self) -> bool:
         """True when :attr:`modal_data` is in memory or in the disk cache (the next access loads it instead of
-        computing it). Reading a disk entry verifies it, as :attr:`modal_data` would."""
-        if self._modal_data is not None:
-            return True
-        return self._cache.load("track-modal-data", self._modal_key()) is not None
+        computing it). A disk entry is read and verified here and kept, so the next access does not read it again."""
+        if self._modal_data is None:
+            arrays = self._cache.load("track-modal-data", self._modal_key())
+            if arrays is not None:
+                self._modal_data = ModalData.from_arrays(arrays)
+        return self._modal_data is not None
 
     def _compute_modal_data(self) -> dict[str, np.ndarray]:
         red = self._reduced()
