@@ -13,7 +13,9 @@ pad zone, and the first of them alone (which also builds the zone's stiffness-in
 reload against the cold computation; the stage split of the re-analysis (Ritz reduction incl. its dense eigh,
 complex modes incl. the dense 2N × 2N eigen-solution ``_lapack.eig_top_rows``, Green's functions, rest =
 residual, rail shapes, FE and cache I/O), also for a re-analysis of all pad zones scaled alike (what the Gym env
-does for a pad-stiffness action, modal data only); the compiled Green's-function kernel against the plain-numpy
+does for a pad-stiffness action, modal data only) with the LAPACK stages of its eigen-solution; that
+eigen-solution against scipy's ``dgeev`` (baseline), ``sgeev`` (float32: time and eigenvalue error) and a
+``dsytrd`` of the same size; the compiled Green's-function kernel against the plain-numpy
 reference (baseline, timed on a subset and scaled); peak resident memory. Targets: ≤ 60 s, ≤ 4 GB; ≤ 5 s; ≤ 1 s.
 """
 
@@ -73,6 +75,25 @@ class _StageTimer:
         setattr(owner, attr, timed)
         self._undo.append((owner, attr, fn))
 
+    def wrap_factory(self, owner, attr: str, name: str):
+        """Time the calls of the function that ``owner.attr()`` returns (the LAPACK routines of ``_lapack``)."""
+        factory = getattr(owner, attr)
+
+        def timed_factory():
+            fn = factory()
+
+            def timed(*args):
+                t = time.perf_counter()
+                try:
+                    return fn(*args)
+                finally:
+                    self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - t
+
+            return timed
+
+        setattr(owner, attr, timed_factory)
+        self._undo.append((owner, attr, factory))
+
     def restore(self):
         for owner, attr, fn in reversed(self._undo):
             setattr(owner, attr, fn)
@@ -81,6 +102,7 @@ class _StageTimer:
 
 def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -> dict[str, float]:
     """One uncached re-analysis (+ its Green's functions when ``green``) with its stage split [s]."""
+    from sim_core.track import _lapack
     from sim_core.track import modal as modal_mod
     from sim_core.track import panel as panel_mod
     from sim_core.track import response as response_mod
@@ -89,6 +111,11 @@ def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -
     timer.wrap(panel_mod, "_ritz_reanalysis", "ritz")
     timer.wrap(panel_mod, "complex_modes", "complex_modes")
     timer.wrap(modal_mod, "eig_top_rows", "complex_eig")
+    # inside the eigen-solution: the LAPACK stages and the compiled eigenvector back-substitution
+    timer.wrap(_lapack.lapack, "dgehrd", "eig_dgehrd")
+    timer.wrap_factory(_lapack, "_dormhr", "eig_dormhr")
+    timer.wrap_factory(_lapack, "_dlaqr0", "eig_dlaqr0")
+    timer.wrap(_lapack, "_schur_eigenvectors", "eig_eigenvectors")
     timer.wrap(response_mod, "moving_green_functions", "green_functions")
     try:
         t = time.perf_counter()
@@ -102,8 +129,50 @@ def _reanalysis_stages(panel, stiffness, speed, xe, duration, dt, green: bool) -
     st = timer.times
     out = {"total": total, "ritz": st.get("ritz", 0.0), "complex_modes": st.get("complex_modes", 0.0), "complex_eig": st.get("complex_eig", 0.0),
            "green_functions": st.get("green_functions", 0.0)}  # fmt: skip
+    out.update({n: st.get(n, 0.0) for n in ("eig_dgehrd", "eig_dormhr", "eig_dlaqr0", "eig_eigenvectors")})
     out["rest"] = total - out["ritz"] - out["complex_modes"] - out["green_functions"]
     return out
+
+
+def _eigen_yardsticks(panel, ks: dict, repeats: int) -> dict:
+    """The dense eigen-solution of one all-zones re-analysis against what else could solve it [s]: scipy's full
+    ``dgeev`` (baseline), single-precision ``sgeev`` (speed and the eigenvalue error it makes on this matrix),
+    and LAPACK's symmetric tridiagonalization ``dsytrd`` of the same size (the yardstick for a
+    structure-preserving reduction, BENCHMARKS.md)."""
+    import statistics
+
+    import numpy as np
+    import scipy.linalg as sla
+    import scipy.linalg.lapack as lapack
+
+    from sim_core.track._lapack import eig_top_rows
+
+    red = panel.with_pad_stiffness(ks)._ritz()
+    omega, C = red.omega, 0.5 * (red.C_reduced + red.C_reduced.T)
+    N = omega.size
+    S = np.zeros((2 * N, 2 * N), order="F")
+    S[:N, N:], S[N:, :N], S[N:, N:] = np.diag(omega), -np.diag(omega), -C
+
+    def median_time(fn) -> tuple[float, object]:
+        times, out = [], None
+        for _ in range(repeats):
+            t = time.perf_counter()
+            out = fn()
+            times.append(time.perf_counter() - t)
+        return statistics.median(times), out
+
+    t_ours, (s64, _) = median_time(lambda: eig_top_rows(S, N))
+    t_dgeev, _ = median_time(lambda: sla.eig(S))
+    t_sgeev, (w32, _) = median_time(lambda: sla.eig(S.astype(np.float32)))
+    w32 = w32[w32.imag >= 0].astype(complex)
+    err = max(float(np.min(np.abs(s64 - w) / abs(w))) for w in w32) if w32.size else 0.0  # nearest float64 value
+    gaps = np.diff(np.sort(s64.imag))
+    H = np.asfortranarray(np.block([[np.zeros((N, N)), np.diag(omega)], [np.diag(omega), C]]))  # J-symmetric form
+    lwork = int(lapack.dsytrd_lwork(2 * N)[0])
+    t_sytrd, _ = median_time(lambda: lapack.dsytrd(H, lwork=lwork))
+    return {"state_matrix_size": 2 * N, "eig_top_rows_s": t_ours, "scipy_dgeev_s": t_dgeev, "scipy_sgeev_s": t_sgeev,
+            "sgeev_max_relative_eigenvalue_error": err, "pairs_closer_than_1_rad_per_s": int(np.sum(gaps < 1.0)),
+            "dsytrd_same_size_s": t_sytrd}  # fmt: skip
 
 
 def main() -> int:
@@ -189,6 +258,7 @@ def main() -> int:
         runs.append(_reanalysis_stages(panel, ks, speed, xe, duration, dt, green=False))
     timings["pad_reanalysis_all_zones_modal_data_s"] = statistics.median(r["total"] for r in runs)
     stages["all_zones_modal_data"] = {n: statistics.median(r[n] for r in runs) for n in runs[0]}
+    yardsticks = _eigen_yardsticks(panel, ks, cfg.repeats)
     t = time.perf_counter()
     full = panel.with_pad_stiffness({"transition": 333e6}, method="full")
     full.moving_green_functions(speed, xe, duration, dt)
@@ -201,6 +271,7 @@ def main() -> int:
                   "n_excitation": int(xe.size), "n_time": int(G.shape[1])},  # fmt: skip
         "timings": timings,
         "reanalysis_stages_s": stages,
+        "eigen_solution_yardsticks": yardsticks,
         "peak_memory_gb": peak_gb,
         "ratios": {
             "numpy_reference_over_kernel": timings["green_functions_numpy_reference_scaled_s"] / timings["green_functions_s"],
@@ -223,6 +294,11 @@ def main() -> int:
         print(f"  re-analysis stages ({case}, medians):")
         for name, value in st.items():
             print(f"    {name:43s} {value:9.3f}")
+    print(f"  eigen-solution of the last all-zones re-analysis (2N = {yardsticks['state_matrix_size']}), medians:")
+    for name, value in yardsticks.items():
+        if name != "state_matrix_size":
+            print(f"    {name:43s} {value:9.3g}")
+    print(f"    ratio scipy_dgeev / eig_top_rows {yardsticks['scipy_dgeev_s'] / yardsticks['eig_top_rows_s']:16.2f}x")
     if cfg.out:
         Path(cfg.out).write_text(json.dumps(result, indent=2))
     return 0
