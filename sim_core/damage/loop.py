@@ -104,7 +104,9 @@ class DamageConfig:
     stretch of the irregularity (``None``: the crossing block ± 3 m); the crossing as built: pad_stiffness
     [N/m], wing_design / nose_design, rail_surface, layout; x_start, distance [m]: the simulated stretch (``None``:
     :data:`DAMAGE_STRETCH`, 6 m before the TCP to 3 m after it); reference_wheel: the wheel of the reference passage recorded per update (the first class's
-    speed, axle load and mean offset; ``None``: its first wheel).
+    speed, axle load and mean offset; ``None``: its first wheel); reference_passage: simulate the reference
+    passage (False: its columns are NaN — one passage fewer per update, as the maintenance environment runs;
+    the damage does not depend on it).
     """
 
     mgt: float = 65.0
@@ -127,6 +129,7 @@ class DamageConfig:
     x_start: float | None = None
     distance: float | None = None
     reference_wheel: str | None = None
+    reference_passage: bool = True
 
     def __post_init__(self):
         from .recorder import DamageModel
@@ -173,6 +176,8 @@ class DamageConfig:
             object.__setattr__(self, "x_start", self.layout.at(DAMAGE_STRETCH[0]))
         if self.distance is None:
             object.__setattr__(self, "distance", DAMAGE_STRETCH[1])
+        if not isinstance(self.reference_passage, bool):
+            raise ParameterError(f"DamageConfig.reference_passage must be True or False, got {self.reference_passage!r}")
         if self.reference_wheel is not None:
             names = [w for w, _ in self.traffic.classes[0].wheels]
             if self.reference_wheel not in names:
@@ -380,7 +385,8 @@ def evaluate(config: DamageConfig, state: DamageState, simulator, influence=None
     ref_wheel = config.reference_wheel or c0.wheels[0][0]
     tasks = [(config, s.traffic_class, s.wheel, s.lateral_offset, surface, state.hardening, influence)
              for s in samples]  # fmt: skip
-    tasks.append((config, c0, ref_wheel, c0.lateral_offset_mm * 1e-3, surface, None, None, False))
+    if config.reference_passage:
+        tasks.append((config, c0, ref_wheel, c0.lateral_offset_mm * 1e-3, surface, None, None, False))
     run = map_passages if map_passages is not None else _serial_map(simulator)
     outcomes = []
     try:
@@ -393,7 +399,10 @@ def evaluate(config: DamageConfig, state: DamageState, simulator, influence=None
         what = (f"sample {k} ({samples[k].traffic_class.name}, {samples[k].wheel}, Δy = "
                 f"{samples[k].lateral_offset * 1e3:.3f} mm)" if k < len(samples) else "the reference passage")
         raise ParameterError(f"damage update {state.update} at {state.mgt:.4g} MGT, {what}: {exc}") from None
-    *done, ref = outcomes
+    if config.reference_passage:
+        *done, ref = outcomes
+    else:
+        done, ref = outcomes, PassageOutcome(math.nan, math.nan, True, math.nan)
     weights = _valid_weights(samples, [o.valid for o in done])
     wear = {n: np.zeros_like(state.wear[n]) for n in RAILS}
     plastic = {n: np.zeros_like(state.plastic[n]) for n in RAILS}
