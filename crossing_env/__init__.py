@@ -16,6 +16,9 @@ nose-top height profile, rail-pad stiffness), built on :mod:`sim_core`.
   reward, scenarios, options, version history);
 * :mod:`crossing_env.evaluate` — ``evaluate(design, scenarios) -> EvaluationResult``, the one scoring function
   used by the env and by black-box optimisers (:class:`DesignObjective`), with the robust scenario set;
+* :mod:`crossing_env.maintenance` — ``CrossingMaintenanceEnv`` (``crossing_env:CrossingMaintenance-v0``):
+  sequential maintenance of a crossing that degrades under traffic (the damage loop of :mod:`sim_core.damage`),
+  with the cost model of :mod:`crossing_env.costs`;
 * :mod:`crossing_env.levers` — the design levers (wing rail, nose, pads) and their common combinations;
 * :mod:`crossing_env.spaces` — action ↔ design scaling, scenario distribution, observation layout;
 * :mod:`crossing_env.render` — the ``rgb_array`` frame;
@@ -47,6 +50,7 @@ from .evaluate import (
     evaluate_many,
     process_simulator,
 )
+from .costs import CostModel
 from .levers import DESIGN_MODES, LEVERS
 from .objective import DesignObjective
 from .spaces import DesignSpace, ObservationLayout, ScenarioDistribution
@@ -78,6 +82,12 @@ DEFAULT_ENV_ID = f"crossing_env:CrossingDesign-v{ENV_API_VERSION}"
 
 ENTRY_POINT = "crossing_env.env:CrossingDesignEnv"
 
+MAINTENANCE_ENV_ID = "CrossingMaintenance-v0"
+"""The maintenance environment's id (:mod:`crossing_env.maintenance`: its specification and its own version
+history, independent of the design envs' ``-v1``)."""
+
+MAINTENANCE_ENTRY_POINT = "crossing_env.maintenance:CrossingMaintenanceEnv"
+
 
 def register_envs() -> bool:
     """Register :data:`ENV_IDS` with Gymnasium unless already registered; False when gymnasium is missing."""
@@ -88,6 +98,8 @@ def register_envs() -> bool:
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=dict(kwargs))
+    if MAINTENANCE_ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=MAINTENANCE_ENV_ID, entry_point=MAINTENANCE_ENTRY_POINT)
     return True
 
 
@@ -96,6 +108,10 @@ def __getattr__(name: str):
         from .env import CrossingDesignEnv
 
         return CrossingDesignEnv
+    if name == "CrossingMaintenanceEnv":
+        from .maintenance import CrossingMaintenanceEnv
+
+        return CrossingMaintenanceEnv
     if name == "EnvSimulator":  # deprecated in 0.2 (sim_core.Simulator's caches are bounded); warns when called
         import importlib
 
@@ -106,7 +122,7 @@ def __getattr__(name: str):
 register_envs()
 
 __all__ = [
-    "CrossingDesignEnv", "DEFAULT_ENV_ID", "DESIGN_MODES", "ENV_API_VERSION",
+    "CostModel", "CrossingDesignEnv", "CrossingMaintenanceEnv", "DEFAULT_ENV_ID", "MAINTENANCE_ENV_ID", "DESIGN_MODES", "ENV_API_VERSION",
     "Design", "DesignObjective", "DesignSpace", "ENV_IDS", "EvaluationResult", "LEVERS",
     "ObservationLayout", "OperatingPoint", "PAPER_STRETCH", "PassageSettings", "PassageSummary", "REFERENCE",
     "ROBUST_SET", "RewardWeights", "SHORT_STRETCH", "ScenarioDistribution", "evaluate", "evaluate_many",

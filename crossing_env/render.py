@@ -145,3 +145,55 @@ def _validity(result: EvaluationResult | None, drawn):
         return None
     own = tuple(drawn.validity_reasons) if drawn and drawn.valid is False else ()
     return SimpleNamespace(ok=False, reasons=own or tuple(result.validity_reasons) or ("flagged",))
+
+
+def render_maintenance(history, costs, horizon_mgt: float, title: str = "") -> np.ndarray:
+    """The maintenance env's frame (HEIGHT, WIDTH, 3) uint8: over MGT, the condition (nose and wing-rail height
+    loss, differential settlement [mm], with the cost model's failure limits), the impact ratio, and the
+    cumulative cost [k€], with each step's maintenance marked (:mod:`crossing_env.maintenance`)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(WIDTH / DPI, HEIGHT / DPI), dpi=DPI)
+    FigureCanvasAgg(fig)
+    ax_c, ax_i, ax_k = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]})
+    mgt = np.array([r["mgt"] for r in history])
+    for key, colour, name in (("nose_loss_m", RAIL_COLOURS[3], "nose height loss"),
+                              ("wing_loss_m", RAIL_COLOURS[2], "wing-rail height loss"),
+                              ("settlement_differential_m", "tab:brown", "differential settlement")):  # fmt: skip
+        ax_c.plot(mgt, [r[key] * 1e3 for r in history], "-o", ms=2.5, lw=1.1, color=colour, label=name)
+    ax_c.axhline(costs.height_loss_limit_m * 1e3, color=RAIL_COLOURS[3], ls=":", lw=0.9,
+                 label=f"height-loss limit {costs.height_loss_limit_m * 1e3:g} mm")  # fmt: skip
+    ax_c.axhline(costs.settlement_limit_m * 1e3, color="tab:brown", ls=":", lw=0.9,
+                 label=f"settlement limit {costs.settlement_limit_m * 1e3:g} mm")  # fmt: skip
+    ax_i.plot(mgt, [r["impact_ratio"] for r in history], "-o", ms=2.5, lw=1.1, color="k")
+    ax_k.plot(mgt, [r["cumulative_cost"] / 1e3 for r in history], "-", lw=1.4, color="tab:blue")
+    marks = {"grind": ("v", "tab:orange"), "weld": ("D", "tab:red"), "tamp": ("s", "tab:green"),
+             "pads": ("^", "tab:purple")}  # fmt: skip
+    seen = set()
+    for r in history:
+        for a in r["actions"]:
+            m, c = marks[a]
+            ax_k.plot([r["mgt"]], [r["cumulative_cost"] / 1e3], m, color=c, ms=6, label=None if a in seen else a)
+            seen.add(a)
+        if r["failure"]:
+            ax_c.plot([r["mgt"]], [max(r["nose_loss_m"], r["wing_loss_m"]) * 1e3], "X", color="red", ms=9,
+                      label="failure")  # fmt: skip
+    ax_c.legend(loc="upper left", fontsize=6.5, ncol=2)
+    if seen:
+        ax_k.legend(loc="upper left", fontsize=6.5, ncol=4)
+    ax_c.set_ylabel("condition [mm]")
+    ax_i.set_ylabel("impact / static")
+    ax_k.set_ylabel("cumulative cost [k€]")
+    ax_k.set_xlabel("traffic [MGT]")
+    ax_k.set_xlim(0.0, horizon_mgt)
+    for ax in (ax_c, ax_i, ax_k):
+        ax.grid(alpha=0.3)
+    total = history[-1]["cumulative_cost"] / 1e3 if history else 0.0
+    fig.suptitle(f"crossing maintenance{' — ' + title if title else ''}: {mgt[-1]:.1f} MGT, "
+                 f"cost {total:.1f} k€", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    fig.clear()
+    return img

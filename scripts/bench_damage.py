@@ -230,12 +230,12 @@ def bench_surface(repeats: int = 5) -> dict:
     from sim_core import Simulator
     from sim_core.damage import DamageConfig
     from sim_core.damage.loop import DamageState, init_damage, surface_of
-    from sim_core.damage.run import _influence
+    from sim_core.damage.run import influence_of
     from sim_core.geometry.surfaces import DeviatedSurface, HeightDeviations, build_surface
 
     cfg = DamageConfig()
     grids = cfg.grids()
-    st = init_damage(cfg, _influence(cfg, Simulator()).sleeper_x)
+    st = init_damage(cfg, influence_of(cfg, Simulator()).sleeper_x)
     loss = {n: np.full(g.shape, 1e-4) for n, g in grids.items()}
     settled = 1e-3 * ((st.sleeper_x - st.sleeper_x[0]) / np.ptp(st.sleeper_x)) ** 2
     spec = surface_of(cfg, DamageState(1, 1.0, loss, {n: np.zeros(g.shape) for n, g in grids.items()},

@@ -43,7 +43,7 @@ from ..serialize import canonical, from_data, to_data
 from ..validate import ParameterError, require_finite, require_int
 from .loop import EVOLUTION_COLUMNS, RAILS, DamageConfig, DamageState, init_damage, step
 
-__all__ = ["DAMAGE_FILES", "DamageResult", "load_config", "load_result", "run_damage"]
+__all__ = ["DAMAGE_FILES", "DamageResult", "influence_of", "load_config", "load_result", "run_damage"]
 
 #: The files :func:`run_damage` writes (``--overwrite`` removes exactly these).
 DAMAGE_FILES = ("config.json", "evolution.csv", "checkpoint.npz", "surfaces.npz", "history", "damage_*.png")
@@ -191,7 +191,9 @@ def _simulator():
     return Simulator()
 
 
-def _influence(config: DamageConfig, simulator):
+def influence_of(config: DamageConfig, simulator):
+    """The sleepers' ballast influence (:func:`~sim_core.damage.ballast.ballast_influence`) of the track model of
+    ``config`` (its pads), or None when the configuration has no settlement law."""
     if config.settlement is None:
         return None
     from .ballast import ballast_influence
@@ -319,7 +321,7 @@ def _run_loop(config, folder, simulator, progress, figures, on_update, pool, sec
     from ..threads import single_threaded_blas
 
     map_passages = (lambda tasks: pool.map(_pool_passage, tasks)) if pool is not None else None
-    influence = _influence(config, simulator)
+    influence = influence_of(config, simulator)
     sleeper_x = influence.sleeper_x if influence is not None else np.zeros(0)
     _check_window(config, sleeper_x)
     state, rows, history, settle, done = init_damage(config, sleeper_x), [], {n: [] for n in RAILS}, [], False

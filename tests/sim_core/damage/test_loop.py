@@ -263,11 +263,11 @@ def test_sleepers_outside_the_stretch_carry_the_plain_track_load_as_a_full_stret
     passage puts on them (it runs over them)."""
     from sim_core import Scenario, Simulator
     from sim_core.damage.loop import sleeper_peaks
-    from sim_core.damage.run import _influence
+    from sim_core.damage.run import influence_of
 
     cfg = DamageConfig(settlement_window_m=(40.0, 55.0))
     sim = Simulator()
-    inf = _influence(cfg, sim)
+    inf = influence_of(cfg, sim)
     c = cfg.traffic.classes[0]
     sc = cfg.scenario(c, "S1002", 0.0, cfg.rail_surface)
     short = sim.simulate(sc)
