@@ -201,6 +201,11 @@ class CrossingMaintenanceEnv(gym.Env):
         self.samples = require_int("samples", samples, minimum=1)
         if self.samples > 256:
             raise ParameterError(f"samples must be at most 256 per update, got {samples}")
+        for mix in self.traffics:
+            n = sum(1 for c in mix.classes if c.share > 0)
+            if self.samples < n:
+                raise ParameterError(f"samples must be at least the number of traffic classes with a share ({n} in "
+                                     f"{mix.name!r}), got {samples}")  # fmt: skip
         self.max_change_m = require_in_range("max_change_m", max_change_m, 1e-5, 5e-3, unit="m")
         self.max_updates = require_int("max_updates", max_updates, minimum=1)
         design = Design() if design is None else design

@@ -21,3 +21,18 @@ def make_and_step(queue, env_id: str, kwargs: dict, seed: int, action) -> None:
                    "reward": reward, "terminated": terminated, "evaluation": info2["evaluation"]})  # fmt: skip
     except BaseException as exc:  # report, never hang the parent
         queue.put({"error": repr(exc)})
+
+
+def make_and_step_plain(queue, env_id: str, kwargs: dict, seed: int, action) -> None:
+    """As :func:`make_and_step` for an env whose info has no scenario (the maintenance env)."""
+    try:
+        already = "crossing_env" in sys.modules
+        import gymnasium as gym
+
+        env = gym.make(env_id, **kwargs)
+        obs, info = env.reset(seed=seed)
+        obs2, reward, terminated, truncated, info2 = env.step(action)
+        queue.put({"imported_before_make": already, "obs": obs, "obs2": obs2, "reward": reward,
+                   "terminated": terminated})  # fmt: skip
+    except BaseException as exc:  # report, never hang the parent
+        queue.put({"error": repr(exc)})
