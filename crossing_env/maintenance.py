@@ -67,7 +67,7 @@ or a sequence of them — one drawn per episode from ``self.np_random``. The pas
 episode.
 
 Simulation: ``fidelity`` ("fast" default, "default", "paper"), ``samples`` per update (4), ``max_change_m``
-(1 mm per update; the loop's reference runs use 0.1 mm and 8 samples — how far the env's coarser settings are
+(0.5 mm per update; the loop's reference runs use 0.1 mm and 8 samples — how far the env's coarser settings are
 from the reference is in the README), ``max_updates`` per step (2: at most two updates, each at least
 ``step_mgt / 2``), ``cache`` (track models on disk).
 The damage parameters are UNVERIFIED placeholders (README, "Long-term damage"): lifecycle costs computed on
@@ -186,7 +186,7 @@ class CrossingMaintenanceEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, *, step_mgt: float = 5.0, horizon_mgt: float = 300.0, traffic: Any = "default",
-                 fidelity: str = "fast", samples: int = 4, max_change_m: float = 1e-3, max_updates: int = 2,
+                 fidelity: str = "fast", samples: int = 4, max_change_m: float = 0.5e-3, max_updates: int = 2,
                  design: Design | None = None, designs: tuple = (), pad_levels: tuple = PAD_LEVELS,
                  initial_pad: int = 1, costs: Any = None, effects: Any = None, inspection: Any = None,
                  nose_stations: tuple = NOSE_STATIONS, wing_stations: tuple = WING_STATIONS,

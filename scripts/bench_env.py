@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of the crossing_env environments (issue 6 targets: wing_rail ≥ 1 step/s at default fidelity on one
-core; a pad_stiffness step ≤ 5 s uncached, ≤ 1.5 s for a stiffness seen before; AsyncVectorEnv scaling on 2 cores).
+core; a pad_stiffness step ≤ 5 s uncached, ≤ 1.5 s for a stiffness seen before; AsyncVectorEnv scaling on 2 cores;
+issue 18: a CrossingMaintenance-v0 step ≤ 5 s at fast on one core).
 
 Every process uses one thread (numba/BLAS thread counts = 1). The single-env sections are pinned to one CPU;
 the vector section runs on two. Each env uses its default settings (random scenarios, the paper's
@@ -9,7 +10,15 @@ stretch 37.2–57.2 m) at ``--fidelity`` (default "default"). Medians over ``--s
 disk (random values, continuous scale), *seen (memory)* = the same stiffness again in the same env, *seen
 (disk)* = the same stiffness in a fresh env whose simulator loads it from ``$CROSSING_SIM_CACHE``.
 
+Maintenance section (``--sections maintenance``): ``CrossingMaintenance-v0`` at its defaults (fast fidelity — the
+env's own, whatever ``--fidelity`` says —, 5 MGT a step, 4 passages an update, at most 2 updates a step) over the
+first ``--maintenance-steps`` steps of an episode (the early steps are the expensive ones: the damage rates are
+highest on the crossing as built, so the adaptive step splits them), doing nothing, then a weld restoration and a
+tamping (which bring those rates back) and more steps; the median and the largest step, against the reset
+(an evaluation of the crossing as built) — and the same on the baseline study's cheaper settings.
+
 Usage: python scripts/bench_env.py [--fidelity default|fast] [--steps N] [--vector-steps N] [--json PATH] [--quick]
+       [--sections wing_rail,pad_stiffness,both,vector,maintenance] [--maintenance-steps N]
 """
 
 from __future__ import annotations
@@ -153,6 +162,34 @@ def bench_vector(a, rng, out):
     print(f"async x2 / sync x1 speed-up {res['speedup']:.2f}x on {min(2, len(ALL_CPUS))} cores")
 
 
+def bench_maintenance(a, out):
+    """CrossingMaintenance-v0 steps on one core (module docstring)."""
+    from crossing_env.maintenance import CrossingMaintenanceEnv
+
+    res = {}
+    for label, kw in (("defaults", {}), ("study (10 MGT, 2 samples, ≤ 2 updates)",
+                                          {"step_mgt": 10.0, "samples": 2, "max_updates": 2})):  # fmt: skip
+        env = CrossingMaintenanceEnv(**kw)
+        env.reset(seed=0)  # warm-up: track model, numba
+        t0 = time.perf_counter()
+        env.reset(seed=1)
+        reset = time.perf_counter() - t0
+        n = a.maintenance_steps
+        plan = [np.array([0, 0, 0])] * (n // 2) + [np.array([2, 1, 0])] + [np.array([0, 0, 0])] * (n - n // 2 - 1)
+        times, updates = [], []
+        for act in plan:
+            t0 = time.perf_counter()
+            _, _, term, trunc, info = env.step(act)
+            times.append(time.perf_counter() - t0)
+            updates.append(info["updates"])
+            if term or trunc:
+                break
+        res[label] = {"reset_s": reset, "step_s": times, "updates": updates, "kwargs": kw}
+        print(f"maintenance {label:36s} reset {reset:5.2f} s | step median {med(times):5.2f} s, max {max(times):5.2f} s "
+              f"({min(updates)}–{max(updates)} updates a step, {len(times)} steps)")  # fmt: skip
+    out["maintenance"] = res
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fidelity", default="default")
@@ -160,14 +197,15 @@ def main(argv=None) -> int:
     ap.add_argument("--vector-steps", type=int, default=4, help="timed vector steps (default 4)")
     ap.add_argument("--json", type=Path, default=None, help="write the numbers as JSON here")
     ap.add_argument("--quick", action="store_true", help="smoke run: fidelity fast, 1 step, 1 vector step")
-    ap.add_argument("--sections", default="wing_rail,pad_stiffness,both,vector",
-                    help="comma-separated subset of wing_rail,pad_stiffness,both,vector (default: all)")
+    ap.add_argument("--sections", default="wing_rail,pad_stiffness,both,vector,maintenance",
+                    help="comma-separated subset of wing_rail,pad_stiffness,both,vector,maintenance (default: all)")
+    ap.add_argument("--maintenance-steps", type=int, default=8, help="steps of the maintenance episode (default 8)")
     a = ap.parse_args(argv)
     if a.quick:
-        a.fidelity, a.steps, a.vector_steps = "fast", 1, 1
+        a.fidelity, a.steps, a.vector_steps, a.maintenance_steps = "fast", 1, 1, 2
     n = a.steps
     sections = set(a.sections.split(","))
-    unknown = sections - {"wing_rail", "pad_stiffness", "both", "vector"}
+    unknown = sections - {"wing_rail", "pad_stiffness", "both", "vector", "maintenance"}
     if unknown:
         ap.error(f"unknown section(s) {sorted(unknown)}")
     rng = np.random.default_rng(0)
@@ -182,6 +220,8 @@ def main(argv=None) -> int:
         bench_pad(a, n, out)
     if "both" in sections:
         bench_both(a, n, rng, out)
+    if "maintenance" in sections:
+        bench_maintenance(a, out)
     if "vector" in sections:
         bench_vector(a, rng, out)
     if a.json:

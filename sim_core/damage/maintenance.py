@@ -2,7 +2,7 @@
 
 What each intervention does to the crossing's condition (the loop's state: height loss per rail — wear and
 plastic deformation relative to the running rails —, the material's hardening, settlement and load cycles per
-sleeper), as practice describes it; the numbers are documented assumptions (``docs/design/maintenance.md``),
+sleeper), as practice describes it; the numbers are documented assumptions (the README's "Maintenance environment"),
 each a field of :class:`MaintenanceEffects`:
 
 * **grinding** (profile-correction grinding of nose and wing rail): the crossing's height loss is relative to

@@ -20,5 +20,6 @@ def test_bench_env_quick_runs_and_writes_json(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "steps/s" in proc.stdout and "speed-up" in proc.stdout
     data = json.loads(out.read_text())
-    assert {"wing_rail", "pad_stiffness", "both", "vector"} <= set(data)
+    assert {"wing_rail", "pad_stiffness", "both", "vector", "maintenance"} <= set(data)
+    assert all(len(v["step_s"]) == 2 and v["reset_s"] > 0 for v in data["maintenance"].values())
     assert data["vector"]["speedup"] > 0
