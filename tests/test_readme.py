@@ -19,7 +19,8 @@ def _python_blocks(section: str) -> list[str]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("section", ["## Python API", "## Environments (`crossing_env`)"])
+@pytest.mark.parametrize("section", ["## Python API", "## Environments (`crossing_env`)",
+                                     "## Maintenance environment (`crossing_env:CrossingMaintenance-v0`)"])
 def test_readme_examples_run(section, shared_data, monkeypatch):
     from sim_core.geometry import WHEELS
 

@@ -58,6 +58,7 @@ def test_both_checkers_pass(name):
 
 
 def test_spaces_bounds_names_and_episode_length():
+    assert gym.make(ID).spec.max_episode_steps == 60  # the defaults: 300 MGT in 5-MGT steps
     env = gym.make(ID, step_mgt=2.0, horizon_mgt=5.0, samples=2, max_updates=1)
     assert env.spec.max_episode_steps == 3  # 2 + 2 + 1 MGT
     u = env.unwrapped

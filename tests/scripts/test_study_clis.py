@@ -63,3 +63,22 @@ def test_bench_contact_quick(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "## Targets (issue 3)" in r.stdout
     assert r.stdout.count("warm 64x64") >= 1 and "subset" in r.stdout
+
+
+def test_maintenance_env_check_quick_writes_rows_and_resumes(tmp_path):
+    import csv
+
+    out = tmp_path / "check"
+    cmd = [str(REPO / "scripts" / "maintenance_env_check.py"), "--out", str(out), "--quick", "--mgt", "1"]
+    r = _run(cmd, tmp_path)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader((out / "check.csv").open()))
+    assert [(x["setting"], x["seed"]) for x in rows] == [("env defaults", "0"), ("baseline study", "0")]
+    assert all(float(x["mgt"]) == 1.0 and float(x["nose_loss_mm"]) > 0 and x["nose_vs_reference_pct"] == ""
+               for x in rows)  # no reference row at 1 MGT: no comparison made up
+    assert json.loads((out / "config.json").read_text())["quick"] is True
+    before = (out / "check.csv").read_text()
+    r = _run(cmd, tmp_path)  # a re-run skips what is done
+    assert r.returncode == 0 and "without maintenance" not in r.stderr and (out / "check.csv").read_text() == before
+    r = _run([str(REPO / "scripts" / "maintenance_env_check.py"), "--out", str(out), "--quick", "--mgt", "2"], tmp_path)
+    assert r.returncode != 0 and "another configuration" in r.stderr
