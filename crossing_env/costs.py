@@ -24,7 +24,11 @@ crossing maintenance costs for one railway in one currency and year. Orders of m
 
 Failure (the environment's termination): a height loss of the nose or the wing rail or a differential
 settlement beyond its limit; it costs an unplanned renewal (``renewal_cost`` + ``renewal_possession_h``) plus
-``failure_penalty`` (emergency speed restriction and delays). Default limits: 6 mm of height loss — the
+``failure_penalty`` (emergency speed restriction and delays) plus the service the failure cuts short:
+``lost_service_cost_per_mgt`` × the MGT left to the horizon (default 1 k€/MGT — of the order of what running a
+maintained crossing costs per MGT in this model, ≈ 0.75 k€/MGT for a tuned threshold policy, and of the renewal
+spread over a service life of ≈ 100 MGT). Without it an episode that ends early in a failure would be charged
+less traffic and maintenance than one that runs to the horizon, and failing early would pay. Default limits: 6 mm of height loss — the
 reconditioning limit of cast crossings in Indian Railways' practice (``docs/design/damage-literature.md``;
 UK practice restores well before) —, 10 mm of differential settlement along the crossing panel (of the order of
 the immediate-action limits of longitudinal level at 80–120 km/h in EN 13848-5).
@@ -50,7 +54,8 @@ class CostModel:
 
     ``<action>_cost`` [EUR] and ``<action>_possession_h`` [h] per intervention for grind, weld (weld
     restoration), tamp and pads (pad replacement of the crossing panel); ``possession_cost_per_h`` [EUR/h];
-    ``renewal_cost`` [EUR], ``renewal_possession_h`` [h] and ``failure_penalty`` [EUR] of a failure;
+    ``renewal_cost`` [EUR], ``renewal_possession_h`` [h], ``failure_penalty`` [EUR] of a failure and
+    ``lost_service_cost_per_mgt`` [EUR/MGT] for the MGT it leaves to the horizon;
     traffic: ``impact_cost_per_mgt`` [EUR/MGT] × (impact load / static wheel load) ** ``impact_exponent``,
     ``condition_cost_per_mgt`` [EUR/MGT] × ((height loss / ``height_loss_limit_m``)² summed over nose and wing
     rail + (differential settlement / ``settlement_limit_m``)²); failure limits ``height_loss_limit_m``,
@@ -70,6 +75,7 @@ class CostModel:
     renewal_cost: float = 90_000.0
     renewal_possession_h: float = 10.0
     failure_penalty: float = 50_000.0
+    lost_service_cost_per_mgt: float = 1_000.0
     impact_cost_per_mgt: float = 60.0
     impact_exponent: float = 3.0
     condition_cost_per_mgt: float = 400.0
@@ -79,7 +85,8 @@ class CostModel:
 
     def __post_init__(self):
         for name in ("grind_cost", "weld_cost", "tamp_cost", "pads_cost", "possession_cost_per_h", "renewal_cost",
-                     "failure_penalty", "impact_cost_per_mgt", "condition_cost_per_mgt"):  # fmt: skip
+                     "failure_penalty", "impact_cost_per_mgt", "condition_cost_per_mgt",
+                     "lost_service_cost_per_mgt"):  # fmt: skip
             require_in_range(f"CostModel.{name}", getattr(self, name), 0.0, 1e8, unit="EUR")
         for name in ("grind_possession_h", "weld_possession_h", "tamp_possession_h", "pads_possession_h",
                      "renewal_possession_h"):  # fmt: skip
@@ -101,9 +108,12 @@ class CostModel:
             raise ParameterError(f"action must be one of {list(ACTIONS)}, got {action!r}")
         return float(getattr(self, f"{action}_possession_h"))
 
-    def failure_cost(self) -> float:
-        """Cost [EUR] of a failure: the unplanned renewal, its possession and the penalty."""
-        return self.renewal_cost + self.possession_cost_per_h * self.renewal_possession_h + self.failure_penalty
+    def failure_cost(self, remaining_mgt: float = 0.0) -> float:
+        """Cost [EUR] of a failure with ``remaining_mgt`` MGT left to the horizon: the unplanned renewal, its
+        possession, the penalty and the lost service (module docstring)."""
+        left = require_nonnegative("remaining_mgt", remaining_mgt)
+        return (self.renewal_cost + self.possession_cost_per_h * self.renewal_possession_h + self.failure_penalty
+                + self.lost_service_cost_per_mgt * left)  # fmt: skip
 
     def traffic_cost(self, dmgt: float, impact_ratio: float, nose_loss_m: float, wing_loss_m: float,
                      settlement_differential_m: float) -> float:  # fmt: skip

@@ -36,16 +36,17 @@ of the step in k€** (a Python float).
 
 Termination: after the traffic, when the condition meets a failure criterion (``CostModel.failed``: nose or
 wing-rail height loss ≥ ``height_loss_limit_m`` (6 mm), differential settlement ≥ ``settlement_limit_m``
-(10 mm) or impact ratio ≥ ``impact_ratio_limit``); the failure costs ``CostModel.failure_cost()`` (an
-unplanned renewal) and ends the episode (``terminated=True``, ``info["failure"]`` names the criteria).
+(10 mm) or impact ratio ≥ ``impact_ratio_limit``); the failure costs ``CostModel.failure_cost(remaining)`` (an
+unplanned renewal, a penalty and the service lost for the MGT left to the horizon: failing early never pays)
+and ends the episode (``terminated=True``, ``info["failure"]`` names the criteria).
 Truncation at ``horizon_mgt``.
 
 Observation: ``Box(low, high, (n,), float32)`` with finite bounds (values clipped to them;
 :meth:`CrossingMaintenanceEnv.observation_names` lists every element with its bounds and unit):
 
-* the nose's height loss [mm] at ``nose_stations`` (default 47.10, 47.20, 47.30, 47.50 m: the largest across
-  the nose at the station) and the largest on the nose; the same for the wing rail at ``wing_stations``
-  (default 46.30, 46.60, 47.00 m) — 0–50 mm;
+* the nose's height loss [mm] at ``nose_stations`` (default the TCP −0.1, 0, +0.1, +0.3 m: 47.10–47.50 m; the
+  largest across the nose at the station) and the largest on the nose; the same for the wing rail at
+  ``wing_stations`` (default the TCP −0.9, −0.6, −0.2 m: 46.30–47.00 m) — 0–50 mm;
 * the settlement [mm] of every sleeper in the layout's impact zone (45.6–49.7 m) and the differential
   settlement [mm] over the settlement window — 0–100 mm;
 * the last impact ratio (the traffic-weighted mean of the last update's nose impact loads over their static
@@ -118,9 +119,12 @@ __all__ = ["CrossingMaintenanceEnv", "Inspection", "MAINTENANCE_ENV_VERSION"]
 MAINTENANCE_ENV_VERSION = 0
 """The maintenance environment's interface version, the ``-v0`` of its id (its own history, module docstring)."""
 
-#: Stations [m] where the observation reads the nose's and the wing rail's height loss (defaults).
-NOSE_STATIONS = (47.10, 47.20, 47.30, 47.50)
-WING_STATIONS = (46.30, 46.60, 47.00)
+#: Stations where the observation reads the nose's and the wing rail's height loss (defaults), in m from the
+#: TCP of the layout (:data:`sim_core.layout.LAYOUT`; 47.10, 47.20, 47.30, 47.50 m and 46.30, 46.60, 47.00 m for
+#: the 60E1-760-1:15 crossing): where the damage loop's reference run puts the largest losses (nose 47.19 m, wing
+#: rail 46.29 m) and either side of them.
+NOSE_STATIONS = tuple(round(LAYOUT.x_tcp + d, 6) for d in (-0.10, 0.0, 0.10, 0.30))
+WING_STATIONS = tuple(round(LAYOUT.x_tcp + d, 6) for d in (-0.90, -0.60, -0.20))
 #: Default pad levels [N/m] a pad replacement can choose (the reference pads are the middle one).
 PAD_LEVELS = (60e6, REFERENCE_PAD_STIFFNESS, 240e6)
 
@@ -353,7 +357,7 @@ class CrossingMaintenanceEnv(gym.Env):
         cond = self._condition()
         failure = self.costs.failed(cond["impact_ratio"], cond["nose_loss_m"], cond["wing_loss_m"],
                                     cond["settlement_differential_m"])  # fmt: skip
-        failure_cost = self.costs.failure_cost() if failure else 0.0
+        failure_cost = self.costs.failure_cost(max(0.0, self.horizon_mgt - self._state.mgt)) if failure else 0.0
         total = maintenance + traffic_cost + failure_cost
         terminated = bool(failure)
         truncated = (not terminated) and self._state.mgt >= self.horizon_mgt - 1e-9

@@ -14,6 +14,7 @@ def test_cost_model_closed_forms():
         assert c.action_cost(a) == getattr(c, f"{a}_cost") + 2000.0 * getattr(c, f"{a}_possession_h")
     assert c.action_cost("weld") == 6000 + 2000 * 6
     assert c.failure_cost() == 90_000 + 2000 * 10 + 50_000
+    assert c.failure_cost(remaining_mgt=120.0) == c.failure_cost() + 120 * 1000.0
     # 5 MGT at impact ratio 1.5 with the nose at half its limit, the wing rail at its limit, no settlement
     expected = 5 * (60 * 1.5**3 + 400 * (0.25 + 1.0))
     assert c.traffic_cost(5.0, 1.5, 3e-3, 6e-3, 0.0) == pytest.approx(expected)

@@ -188,7 +188,8 @@ def test_failure_terminates_with_its_cost_and_names_the_criterion():
     _, r, term, trunc, info = env.step(NOTHING)
     assert term and not trunc
     assert any("height loss" in f and "0.10 mm" in f for f in info["failure"])
-    assert info["costs"]["failure"] == pytest.approx(CostModel().failure_cost()) == pytest.approx(160_000.0)
+    # the renewal, its possession, the penalty and 1 MGT of lost service (the horizon is 2 MGT)
+    assert info["costs"]["failure"] == pytest.approx(CostModel().failure_cost(1.0)) == pytest.approx(161_000.0)
     assert r == pytest.approx(-info["costs"]["total"] / 1e3) and r < -160.0
     assert env.history[-1]["failure"]
 
