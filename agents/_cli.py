@@ -210,3 +210,64 @@ def run_main(prog: str, parser: argparse.ArgumentParser, argv, make_config: Call
         return 130
     print(report(cfg, result))
     return 0
+
+
+# ---- the maintenance env's settings (issue 18: agents.maintain, agents.train --env maintenance) ---------------
+
+#: The config fields :func:`add_maintenance_arguments` fills, with their defaults (the env's, fidelity "fast").
+MAINTENANCE_FIELDS = {"step_mgt": 5.0, "horizon_mgt": 300.0, "samples": 4, "max_updates": 2, "max_change_mm": 1.0,
+                      "inspection_interval": 1, "height_noise_mm": 0.0, "settlement_noise_mm": 0.0,
+                      "impact_noise": 0.0}  # fmt: skip
+
+
+def add_maintenance_arguments(ap: argparse.ArgumentParser, *, fidelity: bool = True) -> None:
+    """The maintenance env's flags (``crossing_env:CrossingMaintenance-v0``; defaults: the env's), in one group:
+    --step-mgt, --horizon-mgt, --samples, --max-updates, --max-change-mm, --inspection-interval, --height-noise,
+    --settlement-noise, --impact-noise and, with ``fidelity``, --fidelity (default fast)."""
+    g = ap.add_argument_group("maintenance env (crossing_env:CrossingMaintenance-v0)")
+    d = MAINTENANCE_FIELDS
+    g.add_argument("--step-mgt", type=float, default=d["step_mgt"], help="traffic per env step [MGT]")
+    g.add_argument("--horizon-mgt", type=float, default=d["horizon_mgt"], help="episode horizon [MGT]")
+    g.add_argument("--samples", type=int, default=d["samples"],
+                   help="sampled passages per damage update (at least one per traffic class)")
+    g.add_argument("--max-updates", type=int, default=d["max_updates"], help="damage-loop updates per env step at most")
+    g.add_argument("--max-change-mm", type=float, default=d["max_change_mm"],
+                   help="largest height change of one damage update [mm]")
+    g.add_argument("--inspection-interval", type=int, default=d["inspection_interval"],
+                   help="the condition is measured every N env steps (held in between)")
+    g.add_argument("--height-noise", dest="height_noise_mm", type=float, default=d["height_noise_mm"],
+                   help="standard deviation of the measured height losses [mm]")
+    g.add_argument("--settlement-noise", dest="settlement_noise_mm", type=float, default=d["settlement_noise_mm"],
+                   help="standard deviation of the measured settlement [mm]")
+    g.add_argument("--impact-noise", type=float, default=d["impact_noise"],
+                   help="relative standard deviation of the measured impact ratio")
+    if fidelity:
+        g.add_argument("--fidelity", default="fast", choices=sorted(FIDELITY),
+                       help="numerical preset of every passage (sim_core.FIDELITY)")
+
+
+def validate_maintenance_fields(cfg) -> None:
+    """Validate the fields :func:`add_maintenance_arguments` fills on a config dataclass (errors name the field,
+    its range and unit; the env checks the rest of its arguments when it is made)."""
+    from sim_core.validate import require_in_range
+
+    require_in_range("step_mgt", cfg.step_mgt, 0.01, 100.0, unit="MGT")
+    require_in_range("horizon_mgt", cfg.horizon_mgt, cfg.step_mgt, 2000.0, unit="MGT")
+    if require_int("samples", cfg.samples, minimum=2) > 256:
+        raise ParameterError(f"samples must lie in [2, 256] passages per update, got {cfg.samples}")
+    require_int("max_updates", cfg.max_updates, minimum=1)
+    require_in_range("max_change_mm", cfg.max_change_mm, 0.01, 5.0, unit="mm")
+    require_int("inspection_interval", cfg.inspection_interval, minimum=1)
+    require_in_range("height_noise_mm", cfg.height_noise_mm, 0.0, 10.0, unit="mm")
+    require_in_range("settlement_noise_mm", cfg.settlement_noise_mm, 0.0, 10.0, unit="mm")
+    require_in_range("impact_noise", cfg.impact_noise, 0.0, 1.0)
+    require_choice("fidelity", cfg.fidelity, tuple(sorted(FIDELITY)))
+
+
+def maintenance_env_kwargs(cfg) -> dict:
+    """The keyword arguments of ``gymnasium.make("crossing_env:CrossingMaintenance-v0", ...)`` for a config with
+    the fields of :func:`add_maintenance_arguments` (SI units: mm → m)."""
+    return {"step_mgt": float(cfg.step_mgt), "horizon_mgt": float(cfg.horizon_mgt), "samples": int(cfg.samples),
+            "max_updates": int(cfg.max_updates), "max_change_m": cfg.max_change_mm * 1e-3, "fidelity": cfg.fidelity,
+            "inspection": {"interval": int(cfg.inspection_interval), "height_sd_m": cfg.height_noise_mm * 1e-3,
+                           "settlement_sd_m": cfg.settlement_noise_mm * 1e-3, "impact_sd": float(cfg.impact_noise)}}  # fmt: skip
