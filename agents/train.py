@@ -4,6 +4,14 @@
                            --seed S --out DIR [--n-envs 2] [--scenarios random|reference|robust]
                            [--fidelity default] [--stretch paper|short] [--eval-freq 0] [--checkpoint-freq 0]
                            [--precompute-pads]
+    python -m agents.train --env maintenance --algo {ppo,a2c} --total-timesteps N --seed S --out DIR
+                           [--step-mgt 5] [--horizon-mgt 300] [--samples 4] [--max-updates 2] [--fidelity fast]
+                           [--inspection-interval 1] [--height-noise 0] [--n-envs 2] [--vec subproc]
+
+``--env maintenance`` trains a maintenance policy on crossing_env:CrossingMaintenance-v0 (sequential: gamma
+0.99; MultiDiscrete actions, so PPO or A2C; observations and rewards normalised by VecNormalize; every timestep
+one env step of --step-mgt MGT); the design flags (--design, --scenarios, --stretch, --n-control) do not apply.
+The model folder runs with ``python -m agents.maintain --policy DIR``.
 
 Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation statistics, needed to run the
 policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
@@ -25,20 +33,26 @@ from pathlib import Path
 
 from sim_core.outputs import output_folder
 from sim_core.serialize import dumps
-from sim_core.validate import require_choice, require_int
+from sim_core.validate import ParameterError, require_choice, require_int
 
 from ._cli import (
+    MAINTENANCE_FIELDS,
+    add_maintenance_arguments,
     add_output_arguments,
     add_simulation_arguments,
     config_from_args,
     new_parser,
     precompute_pads_if_asked,
+    maintenance_env_kwargs,
     run_main,
+    validate_maintenance_fields,
     validate_simulation_fields,
 )
 
 SCENARIOS = ("random", "reference", "robust")
-from .rl.factory import ALGOS, make_vec_env
+ENVS = ("design", "maintenance")
+MAINTENANCE_ENV_ID = "crossing_env:CrossingMaintenance-v0"
+from .rl.factory import ALGOS, ALL_ALGOS, MAINTENANCE_ALGOS, make_vec_env
 
 
 @dataclass(frozen=True)
@@ -59,10 +73,29 @@ class TrainConfig:
     checkpoint_freq: int = 0
     progress_bar: bool = True
     precompute_pads: bool = False
+    env: str = "design"
+    step_mgt: float = MAINTENANCE_FIELDS["step_mgt"]
+    horizon_mgt: float = MAINTENANCE_FIELDS["horizon_mgt"]
+    samples: int = MAINTENANCE_FIELDS["samples"]
+    max_updates: int = MAINTENANCE_FIELDS["max_updates"]
+    max_change_mm: float = MAINTENANCE_FIELDS["max_change_mm"]
+    inspection_interval: int = MAINTENANCE_FIELDS["inspection_interval"]
+    height_noise_mm: float = MAINTENANCE_FIELDS["height_noise_mm"]
+    settlement_noise_mm: float = MAINTENANCE_FIELDS["settlement_noise_mm"]
+    impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
 
     def __post_init__(self):
+        require_choice("env", self.env, ENVS)
+        if self.fidelity is None:  # the flag's default: each env's own
+            object.__setattr__(self, "fidelity", "fast" if self.env == "maintenance" else "default")
         validate_simulation_fields(self, SCENARIOS)
-        require_choice("algo", self.algo, ALGOS)
+        if self.env == "maintenance":
+            validate_maintenance_fields(self)
+            if self.algo not in MAINTENANCE_ALGOS:
+                raise ParameterError(f"algo must be one of {list(MAINTENANCE_ALGOS)} for --env maintenance (its "
+                                     f"actions are MultiDiscrete), got {self.algo!r}")  # fmt: skip
+        elif self.algo not in ALGOS:
+            raise ParameterError(f"algo must be one of {list(ALGOS)} for --env design, got {self.algo!r}")
         require_int("total_timesteps", self.total_timesteps, minimum=1)
         require_int("n_envs", self.n_envs, minimum=1)
         require_choice("vec", self.vec, ("dummy", "subproc"))
@@ -75,8 +108,31 @@ def env_kwargs(cfg: TrainConfig) -> dict:
             "stretch": cfg.stretch}  # fmt: skip
 
 
+def _rollout_length(total: int, n_envs: int, most: int) -> int:
+    """Steps per env between updates: at least ~4 updates within the budget, at most ``most``, dividing the
+    budget per env (whole rollouts: no silent overshoot)."""
+    per_env = -(-total // max(1, n_envs))
+    return next((n for n in range(max(2, min(most, per_env // 4)), 1, -1) if per_env % n == 0), 2)
+
+
+def _maintenance_hyperparameters(cfg: TrainConfig, n_envs: int) -> dict:
+    """Sequential decisions (gamma 0.99 over the episode's ~horizon/step steps), a little entropy to explore the
+    MultiDiscrete actions; small rollouts because every timestep is a damage-loop update."""
+    if cfg.algo == "ppo":
+        n_steps = _rollout_length(cfg.total_timesteps, n_envs, 64)
+        batch = n_steps * n_envs
+        while batch > 32 and batch % 2 == 0:
+            batch //= 2
+        return {"n_steps": n_steps, "batch_size": max(2, batch), "n_epochs": 10, "gamma": 0.99, "gae_lambda": 0.95,
+                "learning_rate": 3e-4, "ent_coef": 0.01}  # fmt: skip
+    return {"n_steps": _rollout_length(cfg.total_timesteps, n_envs, 8), "gamma": 0.99, "gae_lambda": 0.95,
+            "learning_rate": 7e-4, "ent_coef": 0.01}  # fmt: skip
+
+
 def _hyperparameters(cfg: TrainConfig, n_envs: int) -> dict:
     """Small, sample-efficient settings: every timestep is a full passage simulation."""
+    if cfg.env == "maintenance":
+        return _maintenance_hyperparameters(cfg, n_envs)
     if cfg.algo == "ppo":
         # at least ~4 policy updates within the budget, at most 64 steps per env between updates, and a
         # rollout length that divides the budget (PPO collects whole rollouts: no silent overshoot)
@@ -101,11 +157,61 @@ def run(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
     ``overwrite``: :mod:`sim_core.outputs`); returns the content of ``summary.json``."""
     from crossing_env import DesignSpace
 
-    DesignSpace(cfg.design, n_control=cfg.n_control)  # every argument is checked before the folder is touched
+    if cfg.env == "maintenance":
+        import gymnasium as gym
+
+        gym.make(MAINTENANCE_ENV_ID, **maintenance_env_kwargs(cfg)).close()  # the env's own checks, before the folder
+    else:
+        DesignSpace(cfg.design, n_control=cfg.n_control)  # every argument is checked before the folder is touched
     with output_folder(cfg.out, overwrite=overwrite, files=OUTPUT_FILES) as out:
         (out / "logs").mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(dumps(cfg, tag=False, indent=2))
-        return _train(cfg, out)
+        return _train_maintenance(cfg, out) if cfg.env == "maintenance" else _train(cfg, out)
+
+
+def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
+    """PPO or A2C on the maintenance env (module docstring); writes the same files as the design path but
+    best_design.json (there is no design)."""
+    import torch
+    from stable_baselines3 import A2C, PPO
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)  # tiny networks: one thread each, so that parallel runs do not compete
+    set_random_seed(cfg.seed)
+    kwargs = maintenance_env_kwargs(cfg)
+    hyper = _hyperparameters(cfg, cfg.n_envs)
+    venv = make_vec_env(cfg.n_envs, seed=cfg.seed, vec=cfg.vec, monitor_dir=out / "logs", env_id=MAINTENANCE_ENV_ID,
+                        info_keywords=("mgt",), **kwargs)  # fmt: skip
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=hyper["gamma"])
+    cls = PPO if cfg.algo == "ppo" else A2C
+    model = cls("MlpPolicy", venv, seed=cfg.seed, verbose=0, device="cpu", **hyper)
+    model.set_logger(configure(str(out / "logs"), ["csv", "tensorboard"]))
+    callbacks = []
+    if cfg.checkpoint_freq:
+        callbacks.append(CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(out / "checkpoints"),
+                                            name_prefix=cfg.algo, save_vecnormalize=True))  # fmt: skip
+    if cfg.eval_freq:
+        eval_env = VecNormalize(make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy", env_id=MAINTENANCE_ENV_ID,
+                                             info_keywords=("mgt",), **kwargs),
+                                norm_obs=True, norm_reward=False, training=False)  # fmt: skip
+        eval_env.obs_rms = venv.obs_rms
+        callbacks.append(EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes,
+                                      eval_freq=max(1, cfg.eval_freq // cfg.n_envs), log_path=str(out / "eval"),
+                                      best_model_save_path=str(out / "eval"), deterministic=True))  # fmt: skip
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks), progress_bar=cfg.progress_bar)
+    wall = time.perf_counter() - t0
+    model.save(out / "model.zip")
+    venv.save(str(out / "vecnormalize.pkl"))
+    venv.close()
+    summary = {"algo": cfg.algo, "env": cfg.env, "requested_timesteps": cfg.total_timesteps,
+               "total_timesteps": int(model.num_timesteps), "env_steps_mgt": cfg.step_mgt, "wall_time_s": wall,
+               "hyperparameters": hyper}  # fmt: skip
+    (out / "summary.json").write_text(dumps(summary, tag=False, indent=2))
+    return summary
 
 
 def _train(cfg: TrainConfig, out: Path) -> dict:
@@ -155,11 +261,19 @@ def _train(cfg: TrainConfig, out: Path) -> dict:
 
 def build_parser(prog: str = "python -m agents.train") -> argparse.ArgumentParser:
     ap = new_parser(prog, __doc__)
-    ap.add_argument("--algo", required=True, choices=ALGOS, help="stable-baselines3 algorithm")
+    ap.add_argument("--algo", required=True, choices=ALL_ALGOS,
+                    help="stable-baselines3 algorithm: ppo or sac for the design env, ppo or a2c for the maintenance env")
     ap.add_argument("--total-timesteps", type=int, required=True,
-                    help="training timesteps, each one design evaluation (the simulation budget)")
+                    help="training timesteps, each one design evaluation or one maintenance step (the simulation budget)")
     ap.add_argument("--out", required=True, help="output folder")
+    ap.add_argument("--env", default="design", choices=ENVS,
+                    help="design: the crossing-design env (CrossingDesign-v1); maintenance: CrossingMaintenance-v0")
     add_simulation_arguments(ap, scenarios=SCENARIOS, default_scenarios="random")
+    fidelity = next(a for a in ap._actions if a.dest == "fidelity")
+    fidelity.default = None
+    fidelity.help = "numerical preset of every passage (sim_core.FIDELITY; default: default for --env design, fast " \
+                    "for --env maintenance)"  # fmt: skip
+    add_maintenance_arguments(ap, fidelity=False)
     ap.add_argument("--n-envs", type=int, default=2, help="parallel environments")
     ap.add_argument("--vec", default="subproc", choices=("dummy", "subproc"),
                     help="vector env: subproc (one process per env) or dummy (all in this process)")
