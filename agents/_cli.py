@@ -217,7 +217,7 @@ def run_main(prog: str, parser: argparse.ArgumentParser, argv, make_config: Call
 #: The config fields :func:`add_maintenance_arguments` fills, with their defaults (the env's, fidelity "fast").
 MAINTENANCE_FIELDS = {"step_mgt": 5.0, "horizon_mgt": 300.0, "samples": 4, "max_updates": 2, "max_change_mm": 1.0,
                       "inspection_interval": 1, "height_noise_mm": 0.0, "settlement_noise_mm": 0.0,
-                      "impact_noise": 0.0}  # fmt: skip
+                      "impact_noise": 0.0, "pad_levels_kn_mm": (60.0, 120.0, 240.0)}  # fmt: skip
 
 
 def add_maintenance_arguments(ap: argparse.ArgumentParser, *, fidelity: bool = True) -> None:
@@ -241,6 +241,9 @@ def add_maintenance_arguments(ap: argparse.ArgumentParser, *, fidelity: bool = T
                    help="standard deviation of the measured settlement [mm]")
     g.add_argument("--impact-noise", type=float, default=d["impact_noise"],
                    help="relative standard deviation of the measured impact ratio")
+    g.add_argument("--pad-levels", dest="pad_levels_kn_mm", default=",".join(f"{v:g}" for v in d["pad_levels_kn_mm"]),
+                   help="rail-pad stiffnesses a pad replacement can choose [kN/mm], comma-separated; the one "
+                        "nearest the reference 120 kN/mm is installed at the start")  # fmt: skip
     if fidelity:
         g.add_argument("--fidelity", default="fast", choices=sorted(FIDELITY),
                        help="numerical preset of every passage (sim_core.FIDELITY)")
@@ -253,8 +256,9 @@ def validate_maintenance_fields(cfg) -> None:
 
     require_in_range("step_mgt", cfg.step_mgt, 0.01, 100.0, unit="MGT")
     require_in_range("horizon_mgt", cfg.horizon_mgt, cfg.step_mgt, 2000.0, unit="MGT")
-    if require_int("samples", cfg.samples, minimum=2) > 256:
-        raise ParameterError(f"samples must lie in [2, 256] passages per update, got {cfg.samples}")
+    if not 2 <= require_int("samples", cfg.samples) <= 256:
+        raise ParameterError(f"samples must lie in [2, 256] passages per update (at least one per traffic class), "
+                             f"got {cfg.samples}")  # fmt: skip
     require_int("max_updates", cfg.max_updates, minimum=1)
     require_in_range("max_change_mm", cfg.max_change_mm, 0.01, 5.0, unit="mm")
     require_int("inspection_interval", cfg.inspection_interval, minimum=1)
@@ -262,12 +266,26 @@ def validate_maintenance_fields(cfg) -> None:
     require_in_range("settlement_noise_mm", cfg.settlement_noise_mm, 0.0, 10.0, unit="mm")
     require_in_range("impact_noise", cfg.impact_noise, 0.0, 1.0)
     require_choice("fidelity", cfg.fidelity, tuple(sorted(FIDELITY)))
+    levels = cfg.pad_levels_kn_mm
+    if isinstance(levels, str):
+        try:
+            levels = [float(v) for v in levels.split(",") if v.strip()]
+        except ValueError:
+            raise ParameterError(f"pad_levels_kn_mm must be comma-separated stiffnesses in kN/mm, got {levels!r}") from None
+    if not isinstance(levels, (list, tuple)) or not levels:
+        raise ParameterError(f"pad_levels_kn_mm must hold at least one pad stiffness in kN/mm, got {levels!r}")
+    levels = tuple(require_in_range(f"pad_levels_kn_mm[{k}]", v, 10.0, 5000.0, unit="kN/mm") for k, v in enumerate(levels))
+    object.__setattr__(cfg, "pad_levels_kn_mm", levels)  # the config's canonical form: a tuple of floats
 
 
 def maintenance_env_kwargs(cfg) -> dict:
     """The keyword arguments of ``gymnasium.make("crossing_env:CrossingMaintenance-v0", ...)`` for a config with
     the fields of :func:`add_maintenance_arguments` (SI units: mm → m)."""
-    return {"step_mgt": float(cfg.step_mgt), "horizon_mgt": float(cfg.horizon_mgt), "samples": int(cfg.samples),
+    levels = tuple(v * 1e6 for v in cfg.pad_levels_kn_mm)
+    from sim_core.scenario import REFERENCE_PAD_STIFFNESS
+
+    initial = min(range(len(levels)), key=lambda k: abs(levels[k] - REFERENCE_PAD_STIFFNESS))
+    return {"pad_levels": levels, "initial_pad": initial, "step_mgt": float(cfg.step_mgt), "horizon_mgt": float(cfg.horizon_mgt), "samples": int(cfg.samples),
             "max_updates": int(cfg.max_updates), "max_change_m": cfg.max_change_mm * 1e-3, "fidelity": cfg.fidelity,
             "inspection": {"interval": int(cfg.inspection_interval), "height_sd_m": cfg.height_noise_mm * 1e-3,
                            "settlement_sd_m": cfg.settlement_noise_mm * 1e-3, "impact_sd": float(cfg.impact_noise)}}  # fmt: skip

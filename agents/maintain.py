@@ -88,6 +88,7 @@ class MaintainConfig:
     height_noise_mm: float = MAINTENANCE_FIELDS["height_noise_mm"]
     settlement_noise_mm: float = MAINTENANCE_FIELDS["settlement_noise_mm"]
     impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
+    pad_levels_kn_mm: tuple = MAINTENANCE_FIELDS["pad_levels_kn_mm"]
     interval_grind_mgt: float | None = None
     interval_weld_mgt: float | None = None
     interval_tamp_mgt: float | None = None

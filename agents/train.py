@@ -83,14 +83,15 @@ class TrainConfig:
     height_noise_mm: float = MAINTENANCE_FIELDS["height_noise_mm"]
     settlement_noise_mm: float = MAINTENANCE_FIELDS["settlement_noise_mm"]
     impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
+    pad_levels_kn_mm: tuple = MAINTENANCE_FIELDS["pad_levels_kn_mm"]
 
     def __post_init__(self):
         require_choice("env", self.env, ENVS)
         if self.fidelity is None:  # the flag's default: each env's own
             object.__setattr__(self, "fidelity", "fast" if self.env == "maintenance" else "default")
         validate_simulation_fields(self, SCENARIOS)
+        validate_maintenance_fields(self)  # their defaults are valid: only flags given for the maintenance env can fail
         if self.env == "maintenance":
-            validate_maintenance_fields(self)
             if self.algo not in MAINTENANCE_ALGOS:
                 raise ParameterError(f"algo must be one of {list(MAINTENANCE_ALGOS)} for --env maintenance (its "
                                      f"actions are MultiDiscrete), got {self.algo!r}")  # fmt: skip
