@@ -177,20 +177,20 @@ def test_the_installed_command_runs_a_plugin(tmp_path):
 
 # ------------------------------------------------------------------------------------------- help and choices
 def _parsers() -> dict[str, argparse.ArgumentParser]:
-    from agents import headline, optimize, rollout, train
+    from agents import headline, maintain, optimize, rollout, train
     from crossing_env import precompute
 
     top = cli.build_parser()
     sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
     out = {"crossing-sim": top}
     out.update({f"crossing-sim {n}": sub.choices[n] for n in ("simulate", "paper", "track", "geometry", "damage")})
-    out.update({m.__name__: m.build_parser() for m in (optimize, train, rollout, headline)})
+    out.update({m.__name__: m.build_parser() for m in (optimize, train, rollout, headline, maintain)})
     out["crossing_env.precompute"] = precompute.build_parser()
     return out
 
 
 PARSERS = ["crossing-sim", *(f"crossing-sim {n}" for n in ("simulate", "paper", "track", "geometry", "damage")),
-           *(f"agents.{n}" for n in PLUGINS), "crossing_env.precompute"]  # every command line of the package
+           *(f"agents.{n}" for n in PLUGINS), "agents.maintain", "crossing_env.precompute"]  # every command line
 
 
 def test_every_command_line_is_checked():
@@ -200,7 +200,8 @@ def test_every_command_line_is_checked():
                     if "ArgumentParser(" in p.read_text(encoding="utf-8") or "new_parser(" in p.read_text(encoding="utf-8")}
     # sim_core.studies.geometry_figures is the old script form of `crossing-sim geometry`; agents._cli builds them
     assert main_modules - {"sim_core.cli", "agents._cli", "sim_core.studies.geometry_figures"} == {
-        "agents.optimize", "agents.train", "agents.rollout", "agents.headline", "crossing_env.precompute"}
+        "agents.optimize", "agents.train", "agents.rollout", "agents.headline", "agents.maintain",
+        "crossing_env.precompute"}
 _DANGLING = re.compile(r"(,|;|\b(and|or|the|a|an|of|to|for|with|by|in|from))$")
 
 

@@ -1,0 +1,224 @@
+"""Maintenance baselines (issue 18, item 4): the policies' decisions, agents.maintain on a tiny env (2 steps of
+10 MGT, 2 passages per update, one pad level so that no other track model is built), agents.train --env
+maintenance with a few timesteps."""
+
+from __future__ import annotations
+
+import csv
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium")
+
+from agents import maintain  # noqa: E402
+from agents.maintenance_policies import (  # noqa: E402
+    Interval,
+    ModelPolicy,
+    Never,
+    Threshold,
+    observation_dict,
+    policy_from_file,
+)
+from sim_core.validate import ParameterError  # noqa: E402
+
+TINY = ["--step-mgt", "10", "--horizon-mgt", "20", "--samples", "2", "--max-updates", "1", "--pad-levels", "120"]
+#: A threshold policy that acts within the tiny episode (the wing rail loses ≈ 1.7 mm in the first 10 MGT).
+ACTING = ["--policy", "threshold", "--weld-at-mm", "1.5", "--grind-at-mm", "0.5", "--tamp-at-mm", "1.0"]
+
+
+def _obs(**values) -> dict:
+    base = {"nose_loss_max_mm": 0.0, "wing_loss_max_mm": 0.0, "settlement_differential_mm": 0.0,
+            "mgt_since_grind_100": 0.0, "mgt_since_weld_100": 0.0, "mgt_since_tamp_100": 0.0}  # fmt: skip
+    return {**base, **values}
+
+
+# ------------------------------------------------------------------------------------------------ policies
+def test_threshold_triggers_exactly_at_its_thresholds():
+    p = Threshold(weld_at_mm=4.0, grind_at_mm=2.0, tamp_at_mm=6.0)
+    assert p.act(_obs(), {}) == (0, 0, 0)
+    assert p.act(_obs(nose_loss_max_mm=np.nextafter(2.0, 0)), {}) == (0, 0, 0)
+    assert p.act(_obs(nose_loss_max_mm=2.0), {}) == (1, 0, 0)  # grind at exactly b
+    assert p.act(_obs(wing_loss_max_mm=np.nextafter(4.0, 0)), {}) == (1, 0, 0)
+    assert p.act(_obs(wing_loss_max_mm=4.0, nose_loss_max_mm=1.0), {}) == (2, 0, 0)  # weld at exactly a (worst rail)
+    assert p.act(_obs(settlement_differential_mm=np.nextafter(6.0, 0)), {}) == (0, 0, 0)
+    assert p.act(_obs(settlement_differential_mm=6.0, nose_loss_max_mm=5.0), {}) == (2, 1, 0)
+    assert Threshold(tamp_at_mm=1.0).act(_obs(nose_loss_max_mm=40.0, settlement_differential_mm=1.0), {}) == (0, 1, 0)
+
+
+def test_interval_acts_at_its_mgt_read_from_the_float32_observation():
+    p = Interval(grind_every_mgt=30.0, weld_every_mgt=70.0, tamp_every_mgt=50.0)
+    f32 = lambda mgt: float(np.float32(mgt / 100.0))  # noqa: E731  (0.7 -> 0.69999999 in float32)
+    assert p.act(_obs(mgt_since_grind_100=f32(20), mgt_since_weld_100=f32(20), mgt_since_tamp_100=f32(20)), {}) == (0, 0, 0)
+    assert p.act(_obs(mgt_since_grind_100=f32(30), mgt_since_weld_100=f32(30), mgt_since_tamp_100=f32(30)), {}) == (1, 0, 0)
+    # grinding counts from the last rail work: a weld 10 MGT ago postpones it
+    assert p.act(_obs(mgt_since_grind_100=f32(60), mgt_since_weld_100=f32(10), mgt_since_tamp_100=f32(10)), {}) == (0, 0, 0)
+    assert p.act(_obs(mgt_since_grind_100=f32(70), mgt_since_weld_100=f32(70), mgt_since_tamp_100=f32(50)), {}) == (2, 1, 0)
+    assert p.act(_obs(mgt_since_grind_100=f32(69), mgt_since_weld_100=f32(69), mgt_since_tamp_100=f32(49)), {}) == (1, 0, 0)
+    assert Never().act(_obs(nose_loss_max_mm=49.0, mgt_since_weld_100=20.0), {}) == (0, 0, 0)
+
+
+def test_policies_refuse_bad_parameters_naming_field_and_range():
+    with pytest.raises(ParameterError, match=r"weld_at_mm must lie in \[0.01, 50\] mm, got 0 mm"):
+        Threshold(weld_at_mm=0.0)
+    with pytest.raises(ParameterError, match="at least one of weld_at_mm"):
+        Threshold()
+    with pytest.raises(ParameterError, match=r"tamp_every_mgt must lie in \[1, 2000\] MGT"):
+        Interval(tamp_every_mgt=0.5)
+    with pytest.raises(ParameterError, match="has no 'wing_loss_max_mm'"):
+        Threshold(weld_at_mm=3.0).act({"nose_loss_max_mm": 1.0}, {})
+
+
+def test_policy_files_and_pickling(tmp_path):
+    p = Threshold(weld_at_mm=4.0, tamp_at_mm=6.0)
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(p.to_dict()))
+    assert policy_from_file(f) == p and pickle.loads(pickle.dumps(p)) == p
+    f.write_text(json.dumps({"policy": "interval", "grind_every_mgt": 20, "weld_every": 3}))
+    with pytest.raises(ParameterError, match=r"unknown parameter\(s\) \['weld_every'\] of the interval policy"):
+        policy_from_file(f)
+    with pytest.raises(ParameterError, match="no model.zip there"):
+        policy_from_file(tmp_path)
+    assert observation_dict([("a", 0, 1), ("b", 0, 1)], np.float32([1, 2])) == {"a": 1.0, "b": 2.0}
+
+
+# ------------------------------------------------------------------------------------------- agents.maintain
+def _maintain(tmp_path: Path, name: str, *args: str) -> tuple[int, str, Path]:
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    out = tmp_path / name
+    err = io.StringIO()
+    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        code = maintain.main([*args, "--out", str(out), "--quiet"])
+    return code, err.getvalue(), out
+
+
+def _rows(path: Path) -> list[dict]:
+    with path.open() as fh:
+        return list(csv.DictReader(fh))
+
+
+def _strip_time(rows):
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def two_episodes(tmp_path_factory) -> Path:
+    code, err, out = _maintain(tmp_path_factory.mktemp("maintain"), "run", *ACTING, "--episodes", "2", "--seed", "7",
+                               *TINY)  # fmt: skip
+    assert code == 0, err
+    return out
+
+
+def test_maintain_writes_episodes_consistent_with_the_env(two_episodes):
+    import gymnasium as gym
+
+    rows = _rows(two_episodes / "episodes.csv")
+    assert tuple(rows[0]) == maintain.COLUMNS and [int(r["seed"]) for r in rows] == [7, 8]
+    cfg = json.loads((two_episodes / "config.json").read_text())
+    assert cfg["policy"] == "threshold" and cfg["weld_at_mm"] == 1.5 and cfg["pad_levels_kn_mm"] == [120.0]
+    env = gym.make("crossing_env:CrossingMaintenance-v0", **maintain.maintenance_env_kwargs(maintain.MaintainConfig(**cfg)))
+    policy = Threshold(weld_at_mm=1.5, grind_at_mm=0.5, tamp_at_mm=1.0)
+    for r in rows:
+        parts = sum(float(r[k]) for k in ("maintenance_keur", "traffic_keur", "failure_keur"))
+        assert float(r["lifecycle_cost_keur"]) == pytest.approx(parts, rel=1e-12)
+        obs, info = env.reset(seed=int(r["seed"]))
+        names, total, counts, done = env.unwrapped.observation_names(), 0.0, {}, False
+        while not done:
+            obs, reward, term, trunc, info = env.step(policy.act(observation_dict(names, obs), info))
+            total -= reward
+            for a in info["actions"]:
+                counts[a] = counts.get(a, 0) + 1
+            done = term or trunc
+        assert float(r["lifecycle_cost_keur"]) == pytest.approx(total, rel=1e-12)  # the same episode, replayed
+        assert {a: int(r[a]) for a in ("grind", "weld", "tamp", "pads")} == {a: counts.get(a, 0) for a in
+                                                                            ("grind", "weld", "tamp", "pads")}  # fmt: skip
+        assert int(r["steps"]) == 2 and float(r["mgt_reached"]) == 20.0 and r["failed"] == "0"
+        assert int(r["weld"]) + int(r["grind"]) >= 1 and int(r["tamp"]) >= 1  # the thresholds were reached
+    env.close()
+
+
+def test_maintain_same_seed_same_episodes_and_resume(two_episodes, tmp_path):
+    code, err, again = _maintain(tmp_path, "again", *ACTING, "--episodes", "1", "--seed", "7", *TINY)
+    assert code == 0, err
+    first = _rows(again / "episodes.csv")
+    assert _strip_time(first) == _strip_time(_rows(two_episodes / "episodes.csv"))[:1]  # same seed, same numbers
+    # an interrupted run (one episode kept) resumed to two: the uninterrupted run's episodes.csv
+    code, err, _ = _maintain(tmp_path, "again", "--resume", str(again), "--episodes", "2")
+    assert code == 0, err
+    assert _strip_time(_rows(again / "episodes.csv")) == _strip_time(_rows(two_episodes / "episodes.csv"))
+    code, err, _ = _maintain(tmp_path, "again", "--resume", str(again), "--seed", "8")
+    assert code == 2 and "the configuration differs from the saved one in seed (7 saved, 8 now)" in err
+    code, err, _ = _maintain(tmp_path, "again", "--policy", "never", "--episodes", "1", *TINY)
+    assert code == 2 and "already holds results" in err and "--overwrite" in err
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--policy", "never", "--episodes", "0"], "--episodes must be >= 1"),
+    (["--policy", "threshold", "--weld-at-mm", "60", "--episodes", "1"], "--weld-at-mm must lie in [0.01, 50] mm, got 60 mm"),
+    (["--policy", "never", "--tamp-at-mm", "3", "--episodes", "1"], "--tamp-at-mm is a parameter of the threshold policy"),
+    (["--policy", "interval", "--episodes", "1"], "give at least one of --interval-grind-mgt"),
+    (["--policy", "never", "--episodes", "1", "--samples", "1"], "--samples must lie in [2, 256]"),
+    (["--policy", "never", "--episodes", "1", "--horizon-mgt", "1", "--step-mgt", "5"],
+     "--horizon-mgt must lie in [5, 2000] MGT, got 1 MGT"),
+    (["--policy", "never", "--episodes", "1", "--height-noise", "20"], "--height-noise must lie in [0, 10] mm"),
+    (["--policy", "never", "--episodes", "1", "--pad-levels", "120,1"], "--pad-levels[1] must lie in [10, 5000] kN/mm"),
+    (["--policy", "missing.json", "--episodes", "1"], "--policy missing.json: no such file"),
+])  # fmt: skip
+def test_maintain_refuses_bad_flags_naming_flag_and_range(tmp_path, args, message):
+    code, err, out = _maintain(tmp_path, "bad", *args)
+    assert code == 2 and message in err, err
+    assert not out.exists()
+
+
+# ---------------------------------------------------------------------------------- agents.train --env maintenance
+@pytest.mark.parametrize("algo", ["ppo", "a2c"])
+def test_train_maintenance_env(tmp_path, algo):
+    from agents import train
+
+    out = tmp_path / algo
+    code = train.main(["--env", "maintenance", "--algo", algo, "--total-timesteps", "4", "--seed", "3", "--out",
+                       str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", *TINY])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["env"] == "maintenance" and summary["total_timesteps"] == 4
+    assert summary["hyperparameters"]["gamma"] == 0.99
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["fidelity"] == "fast" and cfg["step_mgt"] == 10.0  # the maintenance env's default fidelity
+    monitor = (out / "logs" / "monitor_0.monitor.csv").read_text().splitlines()
+    assert len(monitor) == 2 + 2  # two episodes of two steps, with their MGT
+    assert monitor[1].split(",")[-1] == "mgt" and float(monitor[2].split(",")[-1]) == 20.0
+    policy = ModelPolicy(str(out))
+    import gymnasium as gym
+
+    env = gym.make("crossing_env:CrossingMaintenance-v0", step_mgt=10, horizon_mgt=20, samples=2, max_updates=1,
+                   pad_levels=(120e6,), initial_pad=0)  # fmt: skip
+    policy.check(env.observation_space, env.action_space)
+    obs = {n[0]: 0.5 for n in env.unwrapped.observation_names()}
+    a = policy.act(obs, {})
+    assert len(a) == 3 and env.action_space.contains(np.array(a)) and pickle.loads(pickle.dumps(policy)).act(obs, {}) == a
+    if algo == "a2c":  # same seed, same training (the policy's parameters to the bit)
+        again = tmp_path / "again"
+        assert train.main(["--config", str(out / "config.json"), "--out", str(again)]) == 0
+        import torch
+        from stable_baselines3 import A2C
+
+        pa, pb = (A2C.load(p / "model.zip", device="cpu").policy.state_dict() for p in (out, again))
+        assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    env.close()
+
+
+def test_train_maintenance_refuses_sac_naming_the_choices(tmp_path):
+    from agents import train
+
+    import io
+    from contextlib import redirect_stderr
+
+    err = io.StringIO()
+    with redirect_stderr(err):
+        code = train.main(["--env", "maintenance", "--algo", "sac", "--total-timesteps", "4", "--out", str(tmp_path / "x")])
+    assert code == 2 and "--algo must be one of ['ppo', 'a2c'] for --env maintenance" in err.getvalue()
