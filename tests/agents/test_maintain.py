@@ -222,3 +222,25 @@ def test_train_maintenance_refuses_sac_naming_the_choices(tmp_path):
     with redirect_stderr(err):
         code = train.main(["--env", "maintenance", "--algo", "sac", "--total-timesteps", "4", "--out", str(tmp_path / "x")])
     assert code == 2 and "--algo must be one of ['ppo', 'a2c'] for --env maintenance" in err.getvalue()
+
+
+def test_readme_maintenance_commands_parse():
+    """The README's maintenance-baselines commands use flags the commands have (parsed, not run)."""
+    import re
+    import shlex
+
+    from agents import train
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("### Maintenance baselines"):text.index("<!-- maintenance-results -->")]
+    lines = re.findall(r"^    (python -m agents\.(maintain|train) .*)$", section, flags=re.M)
+    assert {m for _, m in lines} == {"maintain", "train"}
+    for line, module in lines:
+        argv = shlex.split(line)[3:]
+        parser = (maintain if module == "maintain" else train).build_parser()
+        args = parser.parse_args(argv)
+        if getattr(args, "policy", "threshold") not in ("never", "interval", "threshold"):
+            continue  # a model folder the command before it writes
+        cfg = maintain.config_from_args(maintain.MaintainConfig if module == "maintain" else train.TrainConfig, args)
+        assert cfg.step_mgt == 10.0 and cfg.samples == 2
+    assert "python scripts/maintenance_baselines.py --out docs/figures/maintenance" in section
