@@ -65,7 +65,7 @@ class BaselinesConfig:
     step_mgt: float = 10.0
     horizon_mgt: float = 300.0
     samples: int = 2
-    max_updates: int = 1
+    max_updates: int = 2
     max_change_mm: float = MAINTENANCE_FIELDS["max_change_mm"]
     fidelity: str = "fast"
     inspection_interval: int = MAINTENANCE_FIELDS["inspection_interval"]
@@ -74,18 +74,18 @@ class BaselinesConfig:
     impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
     pad_levels_kn_mm: tuple = MAINTENANCE_FIELDS["pad_levels_kn_mm"]
     eval_seed: int = 1000
-    eval_episodes: int = 5
+    eval_episodes: int = 3
     tune_seed: int = 500
-    tune_episodes: int = 2
-    weld_grid_mm: tuple = (2.0, 3.0, 4.0)
-    grind_grid_mm: tuple = (None, 1.0)
+    tune_episodes: int = 1
+    weld_grid_mm: tuple = (3.0, 4.5)
+    grind_grid_mm: tuple = (None, 2.0)
     tamp_grid_mm: tuple = (4.0, 7.0)
-    interval_grind_mgt: float | None = 20.0
-    interval_weld_mgt: float | None = 40.0
+    interval_grind_mgt: float | None = 30.0
+    interval_weld_mgt: float | None = 90.0
     interval_tamp_mgt: float | None = 60.0
     algos: tuple = ALGOS
     train_seeds: tuple = (0, 1, 2)
-    timesteps: int = 640
+    timesteps: int = 256
 
     def __post_init__(self):
         require_int("workers", self.workers, minimum=1)
@@ -267,6 +267,7 @@ class _Scheduler:
 
 # -- the study ----------------------------------------------------------------------------------------------
 RESULT_COLUMNS = ("policy", "kind", "train_seeds", "episodes", "cost_mean_keur", "cost_std_keur", "seed_spread_keur",
+                  "cost_per_mgt_keur",
                   "maintenance_mean_keur", "traffic_mean_keur", "failure_mean_keur", "failures", "failure_rate",
                   *(f"{a}_mean" for a in ACTIONS), "mgt_reached_mean", "invalid_steps")  # fmt: skip
 STUDY_FILES = ("config.json", "results.csv", "results.md", "tune.csv", "best_threshold.json", "baselines.png", "runs")
@@ -281,6 +282,7 @@ def _aggregate(name: str, kind: str, groups: Sequence[list[dict]], seeds: Sequen
     return {"policy": name, "kind": kind, "train_seeds": " ".join(map(str, seeds)), "episodes": len(rows),
             "cost_mean_keur": s["cost_mean_keur"], "cost_std_keur": s["cost_std_keur"],
             "seed_spread_keur": float(np.std(per_seed, ddof=1)) if len(per_seed) > 1 else 0.0,
+            "cost_per_mgt_keur": float(np.mean([float(r["lifecycle_cost_keur"]) / float(r["mgt_reached"]) for r in rows])),
             "maintenance_mean_keur": mean("maintenance_keur"), "traffic_mean_keur": mean("traffic_keur"),
             "failure_mean_keur": mean("failure_keur"), "failures": s["failures"],
             "failure_rate": s["failures"] / len(rows), **{f"{a}_mean": s[f"{a}_mean"] for a in ACTIONS},
@@ -297,8 +299,8 @@ def _csv(rows: Sequence[dict], columns: Sequence[str]) -> str:
 
 
 def _markdown(cfg: BaselinesConfig, rows: Sequence[dict], tuned: dict) -> str:
-    head = ("| policy | lifecycle cost [k€] (mean ± sd) | failures | grind | weld | tamp | pads |\n"
-            "|---|---|---|---|---|---|---|\n")  # fmt: skip
+    head = ("| policy | lifecycle cost [k€] (mean ± sd) | per MGT reached [k€/MGT] | failures | MGT reached | grind | weld "
+            "| tamp | pads |\n|---|---|---|---|---|---|---|---|---|\n")  # fmt: skip
     lines = []
     for r in rows:
         if r["kind"] == "model":
@@ -311,12 +313,14 @@ def _markdown(cfg: BaselinesConfig, rows: Sequence[dict], tuned: dict) -> str:
                       f"{_mgt(cfg.interval_tamp_mgt)})")  # fmt: skip
         elif r["kind"] == "rl":
             label = f"{label.upper()} ({len(cfg.train_seeds)} seeds × {cfg.timesteps} steps; seed spread ± {r['seed_spread_keur']:.1f})"
-        lines.append(f"| {label} | {r['cost_mean_keur']:.1f} ± {r['cost_std_keur']:.1f} | {r['failures']}/{r['episodes']} | "
+        lines.append(f"| {label} | {r['cost_mean_keur']:.1f} ± {r['cost_std_keur']:.1f} | {r['cost_per_mgt_keur']:.2f} | "
+                     f"{r['failures']}/{r['episodes']} | {r['mgt_reached_mean']:.0f} | "
                      f"{r['grind_mean']:.1f} | {r['weld_mean']:.1f} | {r['tamp_mean']:.1f} | {r['pads_mean']:.1f} |")  # fmt: skip
     foot = (f"\n{cfg.eval_episodes} evaluation episodes (seeds {cfg.eval_seed}–{cfg.eval_seed + cfg.eval_episodes - 1}) of "
             f"{cfg.horizon_mgt:g} MGT in steps of {cfg.step_mgt:g} MGT ({cfg.samples} sampled passages per update, "
             f"at most {cfg.max_updates} update(s) per step, {cfg.fidelity} fidelity); action counts are means per "
-            f"episode; thresholds tuned on {cfg.tune_episodes} other episodes (seeds {cfg.tune_seed}–"
+            f"episode; a failure ends the episode (its cost is the renewal's and the penalty's; the traffic of the MGT not "
+            f"reached is not counted, so compare the cost per MGT too); thresholds tuned on {cfg.tune_episodes} other episodes (seeds {cfg.tune_seed}–"
             f"{cfg.tune_seed + cfg.tune_episodes - 1}).\n")  # fmt: skip
     return head + "\n".join(lines) + "\n" + foot
 
