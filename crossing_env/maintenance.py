@@ -67,7 +67,7 @@ or a sequence of them — one drawn per episode from ``self.np_random``. The pas
 episode.
 
 Simulation: ``fidelity`` ("fast" default, "default", "paper"), ``samples`` per update (4), ``max_change_m``
-(1 mm per update; the loop's reference runs use 0.1 mm and 8 samples — how far the env's coarser settings are
+(0.5 mm per update; the loop's reference runs use 0.1 mm and 8 samples — how far the env's coarser settings are
 from the reference is in the README), ``max_updates`` per step (2: at most two updates, each at least
 ``step_mgt / 2``), ``cache`` (track models on disk).
 The damage parameters are UNVERIFIED placeholders (README, "Long-term damage"): lifecycle costs computed on
@@ -186,7 +186,7 @@ class CrossingMaintenanceEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, *, step_mgt: float = 5.0, horizon_mgt: float = 300.0, traffic: Any = "default",
-                 fidelity: str = "fast", samples: int = 4, max_change_m: float = 1e-3, max_updates: int = 2,
+                 fidelity: str = "fast", samples: int = 4, max_change_m: float = 0.5e-3, max_updates: int = 2,
                  design: Design | None = None, designs: tuple = (), pad_levels: tuple = PAD_LEVELS,
                  initial_pad: int = 1, costs: Any = None, effects: Any = None, inspection: Any = None,
                  nose_stations: tuple = NOSE_STATIONS, wing_stations: tuple = WING_STATIONS,
@@ -201,6 +201,11 @@ class CrossingMaintenanceEnv(gym.Env):
         self.samples = require_int("samples", samples, minimum=1)
         if self.samples > 256:
             raise ParameterError(f"samples must be at most 256 per update, got {samples}")
+        for mix in self.traffics:
+            n = sum(1 for c in mix.classes if c.share > 0)
+            if self.samples < n:
+                raise ParameterError(f"samples must be at least the number of traffic classes with a share ({n} in "
+                                     f"{mix.name!r}), got {samples}")  # fmt: skip
         self.max_change_m = require_in_range("max_change_m", max_change_m, 1e-5, 5e-3, unit="m")
         self.max_updates = require_int("max_updates", max_updates, minimum=1)
         design = Design() if design is None else design
