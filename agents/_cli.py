@@ -215,7 +215,7 @@ def run_main(prog: str, parser: argparse.ArgumentParser, argv, make_config: Call
 # ---- the maintenance env's settings (issue 18: agents.maintain, agents.train --env maintenance) ---------------
 
 #: The config fields :func:`add_maintenance_arguments` fills, with their defaults (the env's, fidelity "fast").
-MAINTENANCE_FIELDS = {"step_mgt": 5.0, "horizon_mgt": 300.0, "samples": 4, "max_updates": 2, "max_change_mm": 1.0,
+MAINTENANCE_FIELDS = {"step_mgt": 5.0, "horizon_mgt": 300.0, "samples": 4, "max_updates": 2, "max_change_mm": 0.5,
                       "inspection_interval": 1, "height_noise_mm": 0.0, "settlement_noise_mm": 0.0,
                       "impact_noise": 0.0, "pad_levels_kn_mm": (60.0, 120.0, 240.0)}  # fmt: skip
 

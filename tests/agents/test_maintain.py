@@ -244,3 +244,18 @@ def test_readme_maintenance_commands_parse():
         cfg = maintain.config_from_args(maintain.MaintainConfig if module == "maintain" else train.TrainConfig, args)
         assert cfg.step_mgt == 10.0 and cfg.samples == 2
     assert "python scripts/maintenance_baselines.py --out docs/figures/maintenance" in section
+
+
+def test_maintenance_flags_default_to_the_envs_defaults():
+    import inspect
+
+    from agents._cli import MAINTENANCE_FIELDS, maintenance_env_kwargs
+    from crossing_env.maintenance import CrossingMaintenanceEnv, Inspection
+
+    env_defaults = {k: p.default for k, p in inspect.signature(CrossingMaintenanceEnv.__init__).parameters.items()}
+    kw = maintenance_env_kwargs(maintain.MaintainConfig())
+    for name in ("step_mgt", "horizon_mgt", "samples", "max_updates", "max_change_m", "fidelity", "pad_levels",
+                 "initial_pad"):  # fmt: skip
+        assert kw[name] == pytest.approx(env_defaults[name]), name
+    assert Inspection(**kw["inspection"]) == Inspection()
+    assert MAINTENANCE_FIELDS["max_change_mm"] * 1e-3 == pytest.approx(env_defaults["max_change_m"])
