@@ -172,8 +172,13 @@ class ModelPolicy:
         if cache is None:
             from stable_baselines3 import A2C, PPO
 
+            classes = {"ppo": PPO, "a2c": A2C}
+            try:  # the algorithm agents.train recorded beside the model, else each in turn
+                algo = json.loads(self.model_file.with_name("config.json").read_text()).get("algo")
+            except (OSError, ValueError, AttributeError):
+                algo = None
             model = None
-            for cls in (PPO, A2C):
+            for cls in ([classes[algo]] if algo in classes else []) + [PPO, A2C]:
                 try:
                     model = cls.load(self.model_file, device="cpu")
                     break

@@ -198,6 +198,7 @@ def test_train_maintenance_env(tmp_path, algo):
     env = gym.make("crossing_env:CrossingMaintenance-v0", step_mgt=10, horizon_mgt=20, samples=2, max_updates=1,
                    pad_levels=(120e6,), initial_pad=0)  # fmt: skip
     policy.check(env.observation_space, env.action_space)
+    assert type(policy._loaded()[0]).__name__.lower() == algo
     obs = {n[0]: 0.5 for n in env.unwrapped.observation_names()}
     a = policy.act(obs, {})
     assert len(a) == 3 and env.action_space.contains(np.array(a)) and pickle.loads(pickle.dumps(policy)).act(obs, {}) == a
