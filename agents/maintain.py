@@ -57,7 +57,7 @@ from ._cli import (
     run_main,
     validate_maintenance_fields,
 )
-from .maintenance_policies import POLICIES, Interval, Never, Threshold, observation_dict, policy_from_file
+from .maintenance_policies import POLICIES, Never, Threshold, observation_dict, policy_from_file
 
 ENV_ID = "crossing_env:CrossingMaintenance-v0"
 ACTIONS = ("grind", "weld", "tamp", "pads")

@@ -22,7 +22,6 @@ configuration resumes, one with another configuration is redone); ``workers`` pr
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import json
 import multiprocessing
