@@ -231,7 +231,8 @@ def _finish(plt, fig, ax, path, xlabel: str, ylabel: str, tcp: bool = False) -> 
 
 
 def plot_history(values: Sequence[float], path: str | Path, title: str = "Optimisation history",
-                 nominal: float | None = None) -> Path:  # fmt: skip
+                 nominal: float | None = None,
+                 ylabel: str = "objective (impact / static + penalties)") -> Path:  # fmt: skip
     plt = _plt()
     v = np.asarray(values, float)
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -240,7 +241,7 @@ def plot_history(values: Sequence[float], path: str | Path, title: str = "Optimi
     if nominal is not None:
         ax.axhline(nominal, color="C3", ls=":", label="nominal design")
     ax.set_title(title)
-    return _finish(plt, fig, ax, path, "evaluation", "objective (impact / static + penalties)")
+    return _finish(plt, fig, ax, path, "evaluation", ylabel)
 
 
 def plot_profiles(designs: dict[str, Design], path: str | Path) -> Path:

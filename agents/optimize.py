@@ -4,6 +4,7 @@
                               --budget N --seed S --out DIR [--scenarios robust|reference] [--fidelity default]
                               [--stretch paper|short] [--impact nose|peak] [--workers 2 | --dask [ADDRESS]]
                               [--n-control 6] [--precompute-pads] [--overwrite] [--quiet]
+                              [--objective passage|lifecycle [--mgt 30] [--damage-samples 4]]
     python -m agents.optimize --resume DIR          # continue an interrupted run
     python -m agents.optimize --config FILE [...]   # re-run a saved config.json (flags override)
 
@@ -18,6 +19,14 @@ or a failing evaluation (exit status 1) keeps every finished evaluation; ``--res
 uninterrupted one. Progress (evaluations, best so far, time) goes to stderr unless ``--quiet``. The objective
 is :class:`crossing_env.DesignObjective` — exactly the env's −reward — evaluated in parallel local processes (default), or on a Dask cluster (``--dask``; a local cluster when no
 address is given). Same seed, same history.
+
+``--objective lifecycle`` scores each design by its life instead of its first passage
+(:mod:`crossing_env.lifecycle`): ``--mgt`` MGT (default 30) of the damage loop without maintenance, priced by
+:class:`crossing_env.costs.CostModel`, in k€/MGT; its passages come from the damage loop's traffic and stretch,
+so ``--scenarios``, ``--stretch``, ``--aggregate worst`` and ``--impact peak`` are refused with it. One
+evaluation takes tens of seconds at ``fast`` (≈ 10 updates of ``--damage-samples`` passages); the history
+records each one's terms, the MGT, updates and passages it computed. ``comparison.csv`` then compares the first
+passage of the best and the nominal design in the reference case.
 """
 
 from __future__ import annotations
@@ -31,6 +40,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import ExitStack
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -40,7 +50,7 @@ import numpy as np
 from sim_core.outputs import output_folder
 from sim_core.progress import QUIET_ENV_VAR, quiet as no_notices
 from sim_core.serialize import dumps, to_data
-from sim_core.validate import ParameterError, require_choice, require_int
+from sim_core.validate import ParameterError, require_choice, require_finite, require_int
 
 from crossing_env.evaluate import IMPACT_LOADS
 
@@ -60,6 +70,9 @@ from ._cli import (
 )
 
 SCENARIOS = ("robust", "reference")
+OBJECTIVE_CHOICES = ("passage", "lifecycle")  # crossing_env.evaluate.OBJECTIVES (tested equal)
+DEFAULT_MGT = 30.0  # the lifecycle objective's horizon unless --mgt (crossing_env.LifecycleSettings' default)
+DEFAULT_DAMAGE_SAMPLES = 4  # sampled passages per damage update unless --damage-samples
 
 
 @dataclass(frozen=True)
@@ -69,22 +82,54 @@ class OptimizeConfig:
     budget: int = 60
     seed: int = 0
     out: str = "results/optimize"
-    scenarios: str = "robust"
+    scenarios: str | None = None  # None: "robust" for the passage objective, none for the lifecycle one
     aggregate: str = "mean"
     impact: str = "nose"  # the load scored: the nose impact, or "peak" (wing-rail peaks included)
     fidelity: str = "default"
-    stretch: str = "paper"
+    stretch: str | None = None  # None: "paper" for the passage objective, the damage loop's for the lifecycle one
     n_control: int = 6
     batch_size: int | None = None
     workers: int = 2
     dask: str | None = None  # "" = local cluster, else a scheduler address
     plots: bool = True
     precompute_pads: bool = False
+    objective: str = "passage"  # or "lifecycle" (crossing_env.lifecycle)
+    mgt: float | None = None  # lifecycle: the horizon [MGT] (None: DEFAULT_MGT); passage: must be None
+    damage_samples: int | None = None  # lifecycle: passages per damage update (None: DEFAULT_DAMAGE_SAMPLES)
 
     def __post_init__(self):
+        from crossing_env.evaluate import OBJECTIVES
+
         require_choice("method", self.method, tuple(sorted(OPTIMIZERS)))
         require_int("budget", self.budget, minimum=1)
-        validate_simulation_fields(self, SCENARIOS)
+        require_choice("objective", self.objective, OBJECTIVES)
+        if self.objective == "passage":
+            for name in ("mgt", "damage_samples"):
+                if getattr(self, name) is not None:
+                    raise ParameterError(f"{name} is for objective 'lifecycle' (the passage objective scores the first "
+                                         f"passage), got {getattr(self, name)!r}")  # fmt: skip
+            if self.scenarios is None:
+                object.__setattr__(self, "scenarios", "robust")
+            if self.stretch is None:
+                object.__setattr__(self, "stretch", "paper")
+            validate_simulation_fields(self, SCENARIOS)
+        else:
+            why = "the lifecycle objective's passages come from the damage loop's traffic and stretch"
+            for name, value, allowed in (("scenarios", self.scenarios, None), ("stretch", self.stretch, None),
+                                         ("aggregate", self.aggregate, "mean"), ("impact", self.impact, "nose")):
+                if value != allowed:
+                    raise ParameterError(f"{name} {value!r} is for objective 'passage' ({why}); leave it out with "
+                                         f"objective 'lifecycle'")  # fmt: skip
+            object.__setattr__(self, "mgt", DEFAULT_MGT if self.mgt is None else self.mgt)
+            object.__setattr__(self, "damage_samples", DEFAULT_DAMAGE_SAMPLES if self.damage_samples is None
+                               else self.damage_samples)  # fmt: skip
+            mgt = require_finite("mgt", self.mgt)
+            if not 0.0 < mgt <= 2000.0:
+                raise ParameterError(f"mgt must lie in (0, 2000] MGT, got {mgt:g} MGT")
+            require_int("damage_samples", self.damage_samples, minimum=2)
+            require_choice("fidelity", self.fidelity, ("fast", "default", "paper"))
+            validate_simulation_fields(dataclasses.replace(self, objective="passage", mgt=None, damage_samples=None,
+                                                           scenarios="robust", stretch="paper"), SCENARIOS)  # fmt: skip
         require_choice("aggregate", self.aggregate, ("mean", "worst"))
         require_choice("impact", self.impact, IMPACT_LOADS)
         require_int("workers", self.workers, minimum=1)
@@ -93,11 +138,14 @@ class OptimizeConfig:
 
 
 def objective_for(cfg: OptimizeConfig):
-    from crossing_env import DesignObjective, DesignSpace, PassageSettings, RewardWeights
+    from crossing_env import DesignObjective, DesignSpace, LifecycleSettings, PassageSettings, RewardWeights
     from crossing_env.evaluate import STRETCHES
 
-    x0, dist = STRETCHES[cfg.stretch]
     space = DesignSpace(cfg.design, n_control=cfg.n_control)
+    if cfg.objective == "lifecycle":
+        lc = LifecycleSettings(mgt=cfg.mgt, samples=cfg.damage_samples, fidelity=cfg.fidelity)  # damage seed 0: one function
+        return DesignObjective(space, objective="lifecycle", lifecycle=lc)
+    x0, dist = STRETCHES[cfg.stretch]
     return DesignObjective(space, scenarios=cfg.scenarios, settings=PassageSettings(cfg.fidelity, x0, dist),
                            aggregate=cfg.aggregate, weights=RewardWeights(impact=cfg.impact))  # fmt: skip
 
@@ -223,6 +271,27 @@ def _best_payload(cfg: OptimizeConfig, obj, evaluations, wall: float) -> dict:
             "evaluations_to_best": best.index + 1}  # fmt: skip
 
 
+def _what_is_evaluated(cfg: OptimizeConfig, obj) -> str:
+    """What one evaluation computes, for the progress line."""
+    if cfg.objective == "lifecycle":
+        lc = obj.lifecycle
+        return (f"a {lc.mgt:g}-MGT life each (the damage loop without maintenance: updates of {lc.samples} sampled "
+                f"passages, each a few seconds; tens of seconds per evaluation)")  # fmt: skip
+    return f"{len(obj.scenarios)} passage(s) each"
+
+
+def _comparison_scenarios(obj):
+    """The operating points of ``comparison.csv``: the objective's; the lifecycle objective has none, its best
+    design's first passage is compared in the paper's reference case."""
+    return obj.scenarios if obj.objective == "passage" else "reference"
+
+
+def _comparison_settings(cfg: OptimizeConfig, obj):
+    from crossing_env import PassageSettings
+
+    return obj.settings if obj.objective == "passage" else PassageSettings(cfg.fidelity)
+
+
 def _earlier_wall_time(best_json: Path) -> float:
     """The wall time [s] an interrupted run had spent (its best.json), 0 when it wrote none."""
     try:
@@ -286,7 +355,7 @@ def run(cfg: OptimizeConfig, *, overwrite: bool = False, resume: bool = False, q
             (out / "config.json").write_text(dumps(cfg, tag=False, indent=2))
             replay = list(hist.start().evaluations)  # a copy: the history file's list grows as evaluations finish
         progress = Progress(f"optimize {cfg.method}", cfg.budget, replay, enabled=not quiet)
-        progress.say(f"{cfg.budget} evaluations of {len(obj.scenarios)} passage(s) each at {cfg.fidelity} fidelity"
+        progress.say(f"{cfg.budget} evaluations of {_what_is_evaluated(cfg, obj)} at {cfg.fidelity} fidelity"
                      + (f"; {len(replay)} replayed from {hist.path}" if resume else "") + f"; history in {hist.path}")
         precompute_pads_if_asked(cfg, workers=cfg.workers)
 
@@ -322,8 +391,9 @@ def run(cfg: OptimizeConfig, *, overwrite: bool = False, resume: bool = False, q
             best = history.best
             best_design = obj.space.to_design(best.x)
             nominal = Design()
-            nominal_value, _ = obj(obj.space.to_unit(nominal))
-            cmp = evaluation.compare(best_design, obj.scenarios, settings=obj.settings, nominal=nominal)
+            nominal_value, nominal_info = obj(obj.space.to_unit(nominal))
+            cmp = evaluation.compare(best_design, _comparison_scenarios(obj), settings=_comparison_settings(cfg, obj),
+                                     nominal=nominal)  # fmt: skip
             cmp.to_csv(out / "comparison.csv")
             payload = {
                 "complete": True, **_best_payload(cfg, obj, history.evaluations, wall),
@@ -332,14 +402,21 @@ def run(cfg: OptimizeConfig, *, overwrite: bool = False, resume: bool = False, q
                 "objective_change_percent": 100 * (best.value / nominal_value - 1),
                 "comparison": cmp.summary(),
             }  # fmt: skip
+            if cfg.objective == "lifecycle":
+                payload["objective"] = "lifecycle"
+                payload["objective_unit"] = "kEUR/MGT"
+                payload["nominal_info"] = jsonable({k: v for k, v in nominal_info.items() if k != "design"})
             _write_json(out / "best.json", payload)
             if cfg.plots:
                 designs = {"nominal": nominal, f"best ({cfg.method})": best_design}
                 evaluation.plot_history(history.values, out / "history.png",
-                                        f"{cfg.method} on {cfg.design} ({cfg.scenarios} scenarios)",
-                                        nominal_value)  # fmt: skip
+                                        f"{cfg.method} on {cfg.design} ({cfg.scenarios} scenarios)"
+                                        if cfg.objective == "passage" else
+                                        f"{cfg.method} on {cfg.design} (lifecycle, {cfg.mgt:g} MGT)",
+                                        nominal_value, **({} if cfg.objective == "passage" else
+                                                          {"ylabel": "lifecycle cost [kEUR/MGT] + penalties"}))  # fmt: skip
                 evaluation.plot_profiles(designs, out / "profiles.png")
-                evaluation.plot_force_traces(designs, out / "force_traces.png", settings=obj.settings)
+                evaluation.plot_force_traces(designs, out / "force_traces.png", settings=_comparison_settings(cfg, obj))
         except KeyboardInterrupt:  # all evaluations are done: only the comparison and the figures are missing
             raise RunInterrupted(_stopped(cfg, obj, out, history.evaluations, wall, "interrupted after the last "
                                           "evaluation")) from None  # fmt: skip
@@ -353,6 +430,18 @@ def build_parser(prog: str = "python -m agents.optimize") -> argparse.ArgumentPa
     ap.add_argument("--budget", type=int, required=True, help="number of design evaluations")
     ap.add_argument("--out", required=True, help="output folder")
     add_simulation_arguments(ap, scenarios=SCENARIOS, default_scenarios="robust")
+    ap.add_argument("--objective", default="passage", choices=OBJECTIVE_CHOICES,
+                    help="what a design is judged by: its first passage (the impact over the scenarios) or its life "
+                         "(--mgt MGT of damage without maintenance, priced in kEUR/MGT: crossing_env.lifecycle)")
+    ap.add_argument("--mgt", type=float, default=None,
+                    help="lifecycle objective: the horizon in MGT, in (0, 2000] (default: 30)")
+    ap.add_argument("--damage-samples", type=int, default=None,
+                    help="lifecycle objective: sampled passages per damage update, >= 2 (default: 4)")
+    for action in ap._actions:  # the passage objective's defaults; the lifecycle objective has none
+        if action.dest in ("scenarios", "stretch"):
+            action.help += (f" (default: {action.default}; not with --objective lifecycle, whose passages come from "
+                            f"the damage loop's traffic and stretch)")  # fmt: skip
+            action.default = None
     ap.add_argument("--aggregate", default="mean", choices=("mean", "worst"),
                     help="objective over the scenarios: their mean or the worst one")
     ap.add_argument("--impact", default="nose", choices=IMPACT_LOADS,

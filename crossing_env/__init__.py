@@ -16,6 +16,8 @@ nose-top height profile, rail-pad stiffness), built on :mod:`sim_core`.
   reward, scenarios, options, version history);
 * :mod:`crossing_env.evaluate` — ``evaluate(design, scenarios) -> EvaluationResult``, the one scoring function
   used by the env and by black-box optimisers (:class:`DesignObjective`), with the robust scenario set;
+* :mod:`crossing_env.lifecycle` — the lifecycle design objective (``evaluate(design, objective="lifecycle",
+  mgt=30)``): a design judged by N MGT of damage without maintenance, priced by :mod:`crossing_env.costs`;
 * :mod:`crossing_env.levers` — the design levers (wing rail, nose, pads) and their common combinations;
 * :mod:`crossing_env.spaces` — action ↔ design scaling, scenario distribution, observation layout;
 * :mod:`crossing_env.render` — the ``rgb_array`` frame;
@@ -45,9 +47,11 @@ from .evaluate import (
     RewardWeights,
     evaluate,
     evaluate_many,
+    OBJECTIVES,
     process_simulator,
 )
 from .levers import DESIGN_MODES, LEVERS
+from .lifecycle import LifecycleResult, LifecycleSettings, evaluate_lifecycle
 from .objective import DesignObjective
 from .spaces import DesignSpace, ObservationLayout, ScenarioDistribution
 
@@ -108,7 +112,8 @@ register_envs()
 __all__ = [
     "CrossingDesignEnv", "DEFAULT_ENV_ID", "DESIGN_MODES", "ENV_API_VERSION",
     "Design", "DesignObjective", "DesignSpace", "ENV_IDS", "EvaluationResult", "LEVERS",
+    "LifecycleResult", "LifecycleSettings", "OBJECTIVES",
     "ObservationLayout", "OperatingPoint", "PAPER_STRETCH", "PassageSettings", "PassageSummary", "REFERENCE",
-    "ROBUST_SET", "RewardWeights", "SHORT_STRETCH", "ScenarioDistribution", "evaluate", "evaluate_many",
-    "process_simulator", "register_envs",
+    "ROBUST_SET", "RewardWeights", "SHORT_STRETCH", "ScenarioDistribution", "evaluate", "evaluate_lifecycle",
+    "evaluate_many", "process_simulator", "register_envs",
 ]  # fmt: skip

@@ -77,6 +77,8 @@ Version history
 * 0 (crossing_env 0.1): first version.
 * crossing_env 0.2: the nose-top lever (``Design.nose_offsets``; the violation sums both corrections); scores of
   designs without it unchanged.
+* unreleased (issue 18): ``evaluate(..., objective="lifecycle", mgt=...)``, the lifecycle objective
+  (:mod:`crossing_env.lifecycle`); the passage objective, the default, unchanged.
 """
 
 from __future__ import annotations
@@ -639,20 +641,44 @@ def _aggregate(values: Sequence[float], how: str) -> float:
     return float(max(values)) if how == "worst" else float(math.fsum(values) / len(values))
 
 
-def evaluate(design: Design, scenarios: Any = "reference", *, settings: PassageSettings | None = None,
+#: The objectives :func:`evaluate` scores: the first passage (the module docstring's) or a design's life of N MGT
+#: without maintenance (:mod:`crossing_env.lifecycle`).
+OBJECTIVES = ("passage", "lifecycle")
+
+
+def evaluate(design: Design, scenarios: Any = None, *, settings: PassageSettings | None = None,
              weights: RewardWeights | None = None, aggregate: str = "mean", simulator: Simulator | None = None,
-             traces: bool = False) -> EvaluationResult:  # fmt: skip
+             traces: bool = False, objective: str = "passage", lifecycle=None,
+             mgt: float | None = None):  # fmt: skip
     """Simulate ``design`` for every operating point in ``scenarios`` and score it (module docstring).
 
-    design: a :class:`Design`; scenarios: ``"reference"`` (default), ``"robust"`` (:data:`ROBUST_SET`), an
-    :class:`OperatingPoint` or a sequence of them; settings: :class:`PassageSettings` (default fidelity
-    ``"default"`` on the paper's 20 m stretch); weights: :class:`RewardWeights`; aggregate: ``"mean"`` or
-    ``"worst"`` over the scenarios; simulator: the :class:`~sim_core.Simulator` to use
+    design: a :class:`Design`; scenarios: ``"reference"`` (default, also for None), ``"robust"``
+    (:data:`ROBUST_SET`), an :class:`OperatingPoint` or a sequence of them; settings: :class:`PassageSettings`
+    (default fidelity ``"default"`` on the paper's 20 m stretch); weights: :class:`RewardWeights`; aggregate:
+    ``"mean"`` or ``"worst"`` over the scenarios; simulator: the :class:`~sim_core.Simulator` to use
     (default: this process's, :func:`process_simulator`; any Simulator gives the same result); traces: keep
     the per-passage arrays for plotting. Pure: the result depends on the arguments only. Raises
     ``ParameterError`` (a ValueError) for invalid arguments and ``FloatingPointError`` if the simulation
     produced non-finite values.
+
+    objective: ``"passage"`` (default: the above, an :class:`EvaluationResult`) or ``"lifecycle"`` — the design
+    judged by ``mgt`` MGT of damage without maintenance and priced by :class:`crossing_env.costs.CostModel`
+    (:mod:`crossing_env.lifecycle`, a :class:`~crossing_env.lifecycle.LifecycleResult`), configured by
+    ``lifecycle`` (a :class:`~crossing_env.lifecycle.LifecycleSettings`; default its defaults) with ``mgt``
+    [MGT] replacing its horizon. The lifecycle's passages come from the damage loop's traffic and stretch, so
+    ``scenarios``, ``settings``, ``weights``, ``aggregate`` and ``traces`` are refused with it (its fidelity is
+    ``LifecycleSettings.fidelity``), as are ``lifecycle`` and ``mgt`` with the passage objective.
     """
+    if objective not in OBJECTIVES:
+        raise ParameterError(f"evaluate: objective must be one of {list(OBJECTIVES)}, got {objective!r}")
+    if objective == "lifecycle":
+        return _evaluate_lifecycle(design, scenarios, settings, weights, aggregate, simulator, traces, lifecycle,
+                                   mgt)  # fmt: skip
+    for name, value in (("lifecycle", lifecycle), ("mgt", mgt)):
+        if value is not None:
+            raise ParameterError(f"evaluate: {name} is for objective='lifecycle'; the passage objective scores the "
+                                 f"first passage (got {name}={value!r})")  # fmt: skip
+    scenarios = "reference" if scenarios is None else scenarios
     t0 = time.perf_counter()
     if not isinstance(design, Design):
         raise ParameterError(f"evaluate: design must be a crossing_env.Design, got {type(design).__name__}")
@@ -712,11 +738,37 @@ def evaluate(design: Design, scenarios: Any = "reference", *, settings: PassageS
     )  # fmt: skip
 
 
-def evaluate_many(designs: Iterable[Design], scenarios: Any = "reference", *, executor=None,
+def _evaluate_lifecycle(design, scenarios, settings, weights, aggregate, simulator, traces, lifecycle, mgt):
+    """``evaluate(..., objective="lifecycle")``: the arguments of the passage objective refused by name."""
+    import dataclasses as dc
+
+    from .lifecycle import LifecycleSettings, evaluate_lifecycle
+
+    why = "the lifecycle objective's passages come from the damage loop's traffic and stretch"
+    for name, value, default in (("scenarios", scenarios, None), ("settings", settings, None),
+                                 ("weights", weights, None), ("aggregate", aggregate, "mean"),
+                                 ("traces", traces, False)):  # fmt: skip
+        if value != default:
+            raise ParameterError(f"evaluate: {name} is for objective='passage' ({why}; its fidelity, samples and "
+                                 f"costs are LifecycleSettings fields), got {name}={value!r}")  # fmt: skip
+    lifecycle = LifecycleSettings() if lifecycle is None else lifecycle
+    if not isinstance(lifecycle, LifecycleSettings):
+        raise ParameterError(f"evaluate: lifecycle must be a crossing_env.LifecycleSettings, got "
+                             f"{type(lifecycle).__name__}")  # fmt: skip
+    if mgt is not None:
+        if isinstance(mgt, bool) or not isinstance(mgt, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"evaluate: mgt must be a number of MGT in (0, 2000], got {mgt!r}")
+        lifecycle = dc.replace(lifecycle, mgt=float(mgt))
+    return evaluate_lifecycle(design, lifecycle, simulator=simulator)
+
+
+def evaluate_many(designs: Iterable[Design], scenarios: Any = None, *, executor=None,
                   **kw) -> list[EvaluationResult]:  # fmt: skip
     """``evaluate`` for several designs, through ``executor.map`` when given (results in input order)."""
     import functools
 
-    fn = functools.partial(evaluate, scenarios=resolve_scenarios(scenarios), **kw)
+    if kw.get("objective", "passage") == "passage":
+        scenarios = resolve_scenarios("reference" if scenarios is None else scenarios)
+    fn = functools.partial(evaluate, scenarios=scenarios, **kw)
     designs = list(designs)
     return list(executor.map(fn, designs)) if executor is not None else [fn(d) for d in designs]
