@@ -434,7 +434,7 @@ def build_parser(prog: str = "python -m agents.optimize") -> argparse.ArgumentPa
                     help="what a design is judged by: its first passage (the impact over the scenarios) or its life "
                          "(--mgt MGT of damage without maintenance, priced in kEUR/MGT: crossing_env.lifecycle)")
     ap.add_argument("--mgt", type=float, default=None,
-                    help="lifecycle objective: the horizon in MGT, in (0, 2000] (default: 30)")
+                    help="lifecycle objective: the horizon in MGT, above 0 and at most 2000 (default: 30)")
     ap.add_argument("--damage-samples", type=int, default=None,
                     help="lifecycle objective: sampled passages per damage update, >= 2 (default: 4)")
     for action in ap._actions:  # the passage objective's defaults; the lifecycle objective has none
