@@ -42,7 +42,7 @@ class LifecycleComparisonConfig:
 
     out: str = "docs/figures/lifecycle"
     method: str = "cma"
-    budget: int = 16
+    budget: int = 18
     seed: int = 0
     fidelity: str = "fast"
     scenarios: str = "robust"

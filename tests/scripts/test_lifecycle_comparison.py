@@ -1,0 +1,40 @@
+"""``scripts/lifecycle_comparison.py`` (the README's lifecycle table) end to end on a tiny budget: one random
+design per objective, 1 MGT of 2 passages per update, the reference scenario."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from .test_track_cli import REPO, _run
+
+SCRIPT = str(REPO / "scripts" / "lifecycle_comparison.py")
+
+
+def test_lifecycle_comparison_smoke(tmp_path):
+    out = tmp_path / "lc"
+    r = _run([SCRIPT, "--out", str(out), "--budget", "1", "--mgt", "1", "--damage-samples", "2", "--scenarios",
+              "reference", "--method", "random", "--seed", "1", "--workers", "1", "--quiet"], tmp_path)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "| best lifecycle design |" in r.stdout
+    cfg = json.loads((out / "config.json").read_text())
+    assert (cfg["budget"], cfg["mgt"], cfg["damage_samples"], cfg["scenarios"], cfg["method"]) == (
+        1, 1.0, 2, "reference", "random")  # fmt: skip
+    with (out / "comparison.csv").open() as fh:
+        rows = {row["design"]: row for row in csv.DictReader(fh)}
+    assert list(rows) == ["nominal", "best first-passage design", "best lifecycle design"]
+    passage, lifecycle = (json.loads((out / k / "best.json").read_text()) for k in ("passage", "lifecycle"))
+    assert lifecycle["objective"] == "lifecycle" and passage["complete"] and lifecycle["complete"]
+    # each best design scores under its own objective what its run found (the same pure functions)
+    assert float(rows["best lifecycle design"]["lifecycle_cost"]) == lifecycle["best_objective"]
+    assert float(rows["best first-passage design"]["passage_objective"]) == passage["best_objective"]
+    assert float(rows["nominal"]["lifecycle_cost"]) == lifecycle["nominal_objective"]
+    for row in rows.values():
+        assert float(row["wing_height_loss_mm"]) > 0 and float(row["impact_ratio_mean"]) > 1.0
+        total = float(row["traffic_cost"]) + float(row["restoration_cost"])
+        assert float(row["lifecycle_cost"]) >= total * (1 - 1e-12)  # + penalties
+    md = (out / "comparison.md").read_text()
+    assert md.count("\n") == 5 and "nose loss after 1 MGT [mm]" in md
+    assert (out / "profiles.png").stat().st_size > 10_000
+    bad = _run([SCRIPT, "--out", str(tmp_path / "bad"), "--mgt", "0"], tmp_path)
+    assert bad.returncode == 2 and "mgt must lie in (0, 2000] MGT" in bad.stderr and not (tmp_path / "bad").exists()
