@@ -143,7 +143,8 @@ def objective_for(cfg: OptimizeConfig):
 
     space = DesignSpace(cfg.design, n_control=cfg.n_control)
     if cfg.objective == "lifecycle":
-        lc = LifecycleSettings(mgt=cfg.mgt, samples=cfg.damage_samples, fidelity=cfg.fidelity)  # damage seed 0: one function
+        # the damage samples' seed stays LifecycleSettings' (0): every optimiser seed minimises the same function
+        lc = LifecycleSettings(mgt=cfg.mgt, samples=cfg.damage_samples, fidelity=cfg.fidelity)
         return DesignObjective(space, objective="lifecycle", lifecycle=lc)
     x0, dist = STRETCHES[cfg.stretch]
     return DesignObjective(space, scenarios=cfg.scenarios, settings=PassageSettings(cfg.fidelity, x0, dist),
@@ -280,16 +281,16 @@ def _what_is_evaluated(cfg: OptimizeConfig, obj) -> str:
     return f"{len(obj.scenarios)} passage(s) each"
 
 
-def _comparison_scenarios(obj):
+def _comparison_scenarios(cfg: OptimizeConfig, obj):
     """The operating points of ``comparison.csv``: the objective's; the lifecycle objective has none, its best
     design's first passage is compared in the paper's reference case."""
-    return obj.scenarios if obj.objective == "passage" else "reference"
+    return obj.scenarios if cfg.objective == "passage" else "reference"
 
 
 def _comparison_settings(cfg: OptimizeConfig, obj):
     from crossing_env import PassageSettings
 
-    return obj.settings if obj.objective == "passage" else PassageSettings(cfg.fidelity)
+    return obj.settings if cfg.objective == "passage" else PassageSettings(cfg.fidelity)
 
 
 def _earlier_wall_time(best_json: Path) -> float:
@@ -392,8 +393,8 @@ def run(cfg: OptimizeConfig, *, overwrite: bool = False, resume: bool = False, q
             best_design = obj.space.to_design(best.x)
             nominal = Design()
             nominal_value, nominal_info = obj(obj.space.to_unit(nominal))
-            cmp = evaluation.compare(best_design, _comparison_scenarios(obj), settings=_comparison_settings(cfg, obj),
-                                     nominal=nominal)  # fmt: skip
+            cmp = evaluation.compare(best_design, _comparison_scenarios(cfg, obj),
+                                     settings=_comparison_settings(cfg, obj), nominal=nominal)  # fmt: skip
             cmp.to_csv(out / "comparison.csv")
             payload = {
                 "complete": True, **_best_payload(cfg, obj, history.evaluations, wall),
@@ -414,7 +415,7 @@ def run(cfg: OptimizeConfig, *, overwrite: bool = False, resume: bool = False, q
                                         if cfg.objective == "passage" else
                                         f"{cfg.method} on {cfg.design} (lifecycle, {cfg.mgt:g} MGT)",
                                         nominal_value, **({} if cfg.objective == "passage" else
-                                                          {"ylabel": "lifecycle cost [kEUR/MGT] + penalties"}))  # fmt: skip
+                                                          {"ylabel": "lifecycle cost [kEUR/MGT]"}))  # fmt: skip
                 evaluation.plot_profiles(designs, out / "profiles.png")
                 evaluation.plot_force_traces(designs, out / "force_traces.png", settings=_comparison_settings(cfg, obj))
         except KeyboardInterrupt:  # all evaluations are done: only the comparison and the figures are missing

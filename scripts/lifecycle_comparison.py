@@ -115,16 +115,17 @@ COLUMNS = ("design", "wing_offsets_mm", "impact_ratio_mean", "impact_ratio_worst
 
 def _markdown(rows: list[dict], cfg: LifecycleComparisonConfig) -> str:
     head = (f"| design | wing-rail offsets [mm] | first passage: mean impact / static ({cfg.scenarios}) | worst | "
-            f"lifecycle cost [k€/MGT] (traffic + restoration) | nose loss after {cfg.mgt:g} MGT [mm] | wing-rail loss "
-            f"[mm] | differential settlement [mm] | impact / static at 0 → {cfg.mgt:g} MGT | valid |")
+            f"lifecycle cost [k€/MGT] (traffic + restoration) | nose loss after {cfg.mgt:g} MGT [mm] | "
+            f"wing-rail loss [mm] | differential settlement [mm] | impact / static at 0 → {cfg.mgt:g} MGT | valid |")
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         valid = "yes" if r["passage_valid"] and r["lifecycle_valid"] else (
             f"no ({r['invalid_passages']} damage passage(s) outside the envelope)" if r["passage_valid"] else "no")
         lines.append(f"| {r['design']} | {r['wing_offsets_mm']} | {r['impact_ratio_mean']:.3f} | "
                      f"{r['impact_ratio_worst']:.3f} | {r['lifecycle_cost']:.3f} ({r['traffic_cost']:.3f} + "
-                     f"{r['restoration_cost']:.3f}) | {r['nose_height_loss_mm']:.2f} | {r['wing_height_loss_mm']:.2f} | "
-                     f"{r['settlement_differential_mm']:.2f} | {r['lifecycle_impact_ratio_first']:.3f} → "
+                     f"{r['restoration_cost']:.3f}) | {r['nose_height_loss_mm']:.2f} | "
+                     f"{r['wing_height_loss_mm']:.2f} | {r['settlement_differential_mm']:.2f} | "
+                     f"{r['lifecycle_impact_ratio_first']:.3f} → "
                      f"{r['lifecycle_impact_ratio_final']:.3f} | {valid} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 

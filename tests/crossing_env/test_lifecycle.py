@@ -60,9 +60,9 @@ def test_terms_sum_to_the_objective_and_follow_the_cost_model(nominal, raised):
         assert r.reward == -r.objective and r.reward_terms()["reward"] == r.reward
         # the traffic: each update charged at the condition it starts from, for its ΔMGT, per MGT of the horizon
         for row in r.rows:
-            assert row.traffic_cost == pytest.approx(c.traffic_cost(row.step_mgt, row.impact_ratio,
-                                                                    row.nose_height_loss_m, row.wing_height_loss_m,
-                                                                    row.settlement_differential_m), rel=1e-12)  # fmt: skip
+            expected = c.traffic_cost(row.step_mgt, row.impact_ratio, row.nose_height_loss_m, row.wing_height_loss_m,
+                                      row.settlement_differential_m)  # fmt: skip
+            assert row.traffic_cost == pytest.approx(expected, rel=1e-12)
         assert r.traffic_cost == pytest.approx(sum(x.traffic_cost for x in r.rows) / r.mgt / 1e3, rel=1e-12)
         assert r.traffic_cost > 0.0 and r.rows[-1].traffic_cost == 0.0  # the final state spans no traffic
         # the restoration the end state calls for, pro rata (no failure after 1 MGT)
@@ -143,7 +143,7 @@ def test_a_failed_end_state_costs_a_renewal():
     ({"objective": "lifecycle", "settings": PassageSettings("fast")}, "evaluate: settings is for objective='passage'"),
     ({"objective": "lifecycle", "aggregate": "worst"}, "evaluate: aggregate is for objective='passage'"),
     ({"objective": "lifecycle", "traces": True}, "evaluate: traces is for objective='passage'"),
-    ({"objective": "lifecycle", "lifecycle": {"mgt": 3}}, "evaluate: lifecycle must be a crossing_env.LifecycleSettings"),
+    ({"objective": "lifecycle", "lifecycle": {"mgt": 3}}, "evaluate: lifecycle must be a crossing_env.Lifecycle"),
     ({"mgt": 30.0}, "evaluate: mgt is for objective='lifecycle'"),
     ({"lifecycle": TINY}, "evaluate: lifecycle is for objective='lifecycle'"),
 ])  # fmt: skip
