@@ -24,7 +24,7 @@ address is given). Same seed, same history.
 (:mod:`crossing_env.lifecycle`): ``--mgt`` MGT (default 30) of the damage loop without maintenance, priced by
 :class:`crossing_env.costs.CostModel`, in k€/MGT; its passages come from the damage loop's traffic and stretch,
 so ``--scenarios``, ``--stretch``, ``--aggregate worst`` and ``--impact peak`` are refused with it. One
-evaluation takes tens of seconds at ``fast`` (≈ 10 updates of ``--damage-samples`` passages); the history
+evaluation takes tens of seconds at ``fast`` (12–14 updates of ``--damage-samples`` passages at 30 MGT); the history
 records each one's terms, the MGT, updates and passages it computed. ``comparison.csv`` then compares the first
 passage of the best and the nominal design in the reference case.
 """

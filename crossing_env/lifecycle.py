@@ -38,8 +38,8 @@ value: the condition term grows with the damage (quadratically) and the restorat
 horizon weighs damage rates more.
 
 What it costs (``fast``, the defaults: 30 MGT, 4 sampled passages per update, 0.5 mm of change per update, no
-reference passage): ≈ 10 updates of 4 passages with the damage recorder, ≈ 15–25 s on one core; the passage
-objective at ``fast`` over the 9 robust scenarios takes ≈ 3 s. Pure and deterministic: the samples are drawn
+reference passage): 12–14 updates of 4 passages with the damage recorder, ≈ 30 s on one core (1–2 min on a
+shared 2-core machine); the passage objective at ``fast`` over the 9 robust scenarios takes ≈ 3 s. Pure and deterministic: the samples are drawn
 per ``seed`` and update (:func:`sim_core.damage.traffic.sample_passages`), the same for every design (common
 random numbers), and the result depends on the arguments only (tested).
 

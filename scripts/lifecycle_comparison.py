@@ -103,20 +103,23 @@ def _score(task):
     return {"lifecycle_cost": r.objective, "traffic_cost": r.traffic_cost, "restoration_cost": r.restoration_cost,
             "nose_height_loss_mm": 1e3 * r.nose_height_loss_m, "wing_height_loss_mm": 1e3 * r.wing_height_loss_m,
             "settlement_differential_mm": 1e3 * r.settlement_differential_m,
-            "lifecycle_impact_ratio_first": r.impact_ratio_first, "lifecycle_impact_ratio_final": r.impact_ratio_final,
+            "lifecycle_impact_ratio_first": r.impact_ratio_first, "lifecycle_impact_ratio_mean": r.impact_ratio_mean,
+            "lifecycle_impact_ratio_final": r.impact_ratio_final,
             "lifecycle_valid": r.valid, "invalid_passages": r.invalid_passages, "updates": r.updates}  # fmt: skip
 
 
 COLUMNS = ("design", "wing_offsets_mm", "impact_ratio_mean", "impact_ratio_worst", "passage_objective",
            "passage_valid", "lifecycle_cost", "traffic_cost", "restoration_cost", "nose_height_loss_mm",
            "wing_height_loss_mm", "settlement_differential_mm", "lifecycle_impact_ratio_first",
-           "lifecycle_impact_ratio_final", "lifecycle_valid", "invalid_passages", "updates")  # fmt: skip
+           "lifecycle_impact_ratio_mean", "lifecycle_impact_ratio_final", "lifecycle_valid", "invalid_passages",
+           "updates")  # fmt: skip
 
 
 def _markdown(rows: list[dict], cfg: LifecycleComparisonConfig) -> str:
     head = (f"| design | wing-rail offsets [mm] | first passage: mean impact / static ({cfg.scenarios}) | worst | "
             f"lifecycle cost [k€/MGT] (traffic + restoration) | nose loss after {cfg.mgt:g} MGT [mm] | "
-            f"wing-rail loss [mm] | differential settlement [mm] | impact / static at 0 → {cfg.mgt:g} MGT | valid |")
+            f"wing-rail loss [mm] | differential settlement [mm] | traffic impact / static: first update, mean over "
+            f"the life, last update | valid |")
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         valid = "yes" if r["passage_valid"] and r["lifecycle_valid"] else (
@@ -125,7 +128,7 @@ def _markdown(rows: list[dict], cfg: LifecycleComparisonConfig) -> str:
                      f"{r['impact_ratio_worst']:.3f} | {r['lifecycle_cost']:.3f} ({r['traffic_cost']:.3f} + "
                      f"{r['restoration_cost']:.3f}) | {r['nose_height_loss_mm']:.2f} | "
                      f"{r['wing_height_loss_mm']:.2f} | {r['settlement_differential_mm']:.2f} | "
-                     f"{r['lifecycle_impact_ratio_first']:.3f} → "
+                     f"{r['lifecycle_impact_ratio_first']:.3f}, {r['lifecycle_impact_ratio_mean']:.3f}, "
                      f"{r['lifecycle_impact_ratio_final']:.3f} | {valid} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
