@@ -119,7 +119,7 @@ class DesignObjective:
 def lifecycle_info(r) -> dict:
     """The optimiser history's ``info`` of a :class:`~crossing_env.lifecycle.LifecycleResult`: its terms [k€/MGT],
     the flags, what was computed (MGT, updates, passages) and what it found (final height losses and settlement
-    [m], impact ratios), JSON-ready (None where nothing was measured)."""
+    [mm], impact ratios), JSON-ready (None where nothing was measured)."""
     info = dict(r.reward_terms())
     info.update({"feasible": r.feasible, "valid": r.valid, "manufacturable": r.manufacturable,
                  "validity_reasons": list(r.validity_reasons), "invalid_passages": r.invalid_passages,
