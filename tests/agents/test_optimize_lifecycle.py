@@ -110,3 +110,15 @@ def test_objective_choices_are_crossing_envs():
     assert tuple(action.choices) == OBJECTIVES == optimize.OBJECTIVE_CHOICES
     assert optimize.OptimizeConfig().scenarios == "robust" and optimize.OptimizeConfig().stretch == "paper"
     assert optimize.OptimizeConfig(objective="lifecycle").mgt == optimize.DEFAULT_MGT
+
+
+def test_config_flag_rereads_a_saved_lifecycle_configuration(lifecycle_run, tmp_path):
+    from agents._cli import config_from_args, parse_arguments
+    from sim_core.serialize import to_data
+
+    parser = optimize.build_parser()
+    args = parse_arguments(parser, ["--config", str(lifecycle_run / "config.json"), "--out", str(tmp_path / "new"),
+                                    "--mgt", "2"], optimize.OptimizeConfig, {"plots": "no_plots"})  # fmt: skip
+    cfg = config_from_args(optimize.OptimizeConfig, args, plots=not args.no_plots)
+    saved = json.loads((lifecycle_run / "config.json").read_text())
+    assert to_data(cfg, tag=False) == {**saved, "out": str(tmp_path / "new"), "mgt": 2.0}
