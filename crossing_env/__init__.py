@@ -19,6 +19,8 @@ nose-top height profile, rail-pad stiffness), built on :mod:`sim_core`.
 * :mod:`crossing_env.maintenance` — ``CrossingMaintenanceEnv`` (``crossing_env:CrossingMaintenance-v0``):
   sequential maintenance of a crossing that degrades under traffic (the damage loop of :mod:`sim_core.damage`),
   with the cost model of :mod:`crossing_env.costs`;
+* :mod:`crossing_env.lifecycle` — the lifecycle design objective (``evaluate(design, objective="lifecycle",
+  mgt=30)``): a design judged by N MGT of damage without maintenance, priced by :mod:`crossing_env.costs`;
 * :mod:`crossing_env.levers` — the design levers (wing rail, nose, pads) and their common combinations;
 * :mod:`crossing_env.spaces` — action ↔ design scaling, scenario distribution, observation layout;
 * :mod:`crossing_env.render` — the ``rgb_array`` frame;
@@ -48,10 +50,12 @@ from .evaluate import (
     RewardWeights,
     evaluate,
     evaluate_many,
+    OBJECTIVES,
     process_simulator,
 )
 from .costs import CostModel
 from .levers import DESIGN_MODES, LEVERS
+from .lifecycle import LifecycleResult, LifecycleSettings, evaluate_lifecycle
 from .objective import DesignObjective
 from .spaces import DesignSpace, ObservationLayout, ScenarioDistribution
 
@@ -124,7 +128,8 @@ register_envs()
 __all__ = [
     "CostModel", "CrossingDesignEnv", "CrossingMaintenanceEnv", "DEFAULT_ENV_ID", "MAINTENANCE_ENV_ID", "DESIGN_MODES", "ENV_API_VERSION",
     "Design", "DesignObjective", "DesignSpace", "ENV_IDS", "EvaluationResult", "LEVERS",
+    "LifecycleResult", "LifecycleSettings", "OBJECTIVES",
     "ObservationLayout", "OperatingPoint", "PAPER_STRETCH", "PassageSettings", "PassageSummary", "REFERENCE",
-    "ROBUST_SET", "RewardWeights", "SHORT_STRETCH", "ScenarioDistribution", "evaluate", "evaluate_many",
-    "process_simulator", "register_envs",
+    "ROBUST_SET", "RewardWeights", "SHORT_STRETCH", "ScenarioDistribution", "evaluate", "evaluate_lifecycle",
+    "evaluate_many", "process_simulator", "register_envs",
 ]  # fmt: skip
