@@ -5,7 +5,7 @@ Every policy is a small frozen, picklable dataclass with a pure ``act(obs, info)
 env's observation as a mapping ``name -> value`` in the env's order (:func:`observation_dict`, names from
 ``env.unwrapped.observation_names()``: the *observed* condition, noisy and held between inspections when the
 env's inspection says so), ``info`` the env's last info; the action is the env's ``MultiDiscrete`` triple
-``(rail work, tamp, pads)`` — rail work 0 nothing, 1 grind, 2 weld-restore to the installed design (target 0);
+``(rail work, tamp, pads)`` — rail work 0 nothing, 1 grind, 2 weld-restore to the crossing as built (target 0);
 tamp 0/1; pads 0 (these policies keep the pads).
 
 * :class:`Never` — do nothing, ever;
@@ -128,6 +128,9 @@ class Threshold:
         _optional("tamp_at_mm", self.tamp_at_mm, 0.01, 100.0, "mm")
         if self.weld_at_mm is None and self.grind_at_mm is None and self.tamp_at_mm is None:
             raise ParameterError("threshold policy: give at least one of weld_at_mm, grind_at_mm, tamp_at_mm")
+        if self.weld_at_mm is not None and self.grind_at_mm is not None and self.grind_at_mm >= self.weld_at_mm:
+            raise ParameterError(f"threshold policy: grind_at_mm (--grind-at-mm, {self.grind_at_mm:g} mm) must be "
+                                 f"below weld_at_mm (--weld-at-mm, {self.weld_at_mm:g} mm): it would never grind")
 
     def act(self, obs: Mapping[str, float], info: dict) -> tuple[int, int, int]:
         worst = max(_value(obs, "nose_loss_max_mm"), _value(obs, "wing_loss_max_mm"))

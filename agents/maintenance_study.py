@@ -97,6 +97,11 @@ class BaselinesConfig:
         if tune & set(range(self.eval_seed, self.eval_seed + self.eval_episodes)):
             raise ParameterError(f"tune_seed: the tuning seeds {self.tune_seed}–{self.tune_seed + self.tune_episodes - 1} "
                                  f"overlap the evaluation seeds {self.eval_seed}–{self.eval_seed + self.eval_episodes - 1}")
+        evals = set(range(self.eval_seed, self.eval_seed + self.eval_episodes))
+        seeds = self.train_seeds if isinstance(self.train_seeds, (list, tuple)) else (self.train_seeds,)
+        if any(isinstance(k, int) and k in evals for k in seeds):  # a training env resets with its seed first
+            raise ParameterError(f"train_seeds {list(seeds)} overlap the evaluation seeds {min(evals)}–{max(evals)} "
+                                 "(the agents would train on the evaluation episodes)")  # fmt: skip
         for f in ("weld_grid_mm", "grind_grid_mm", "tamp_grid_mm"):
             object.__setattr__(self, f, _grid(f, getattr(self, f)))
         if not threshold_grid(self.weld_grid_mm, self.grind_grid_mm, self.tamp_grid_mm):
@@ -318,8 +323,8 @@ def _markdown(cfg: BaselinesConfig, rows: Sequence[dict], tuned: dict) -> str:
     foot = (f"\n{cfg.eval_episodes} evaluation episodes (seeds {cfg.eval_seed}–{cfg.eval_seed + cfg.eval_episodes - 1}) of "
             f"{cfg.horizon_mgt:g} MGT in steps of {cfg.step_mgt:g} MGT ({cfg.samples} sampled passages per update, "
             f"at most {cfg.max_updates} update(s) per step, {cfg.fidelity} fidelity); action counts are means per "
-            f"episode; a failure ends the episode (its cost is the renewal's and the penalty's; the traffic of the MGT not "
-            f"reached is not counted, so compare the cost per MGT too); thresholds tuned on {cfg.tune_episodes} other episodes (seeds {cfg.tune_seed}–"
+            f"episode; a failure ends the episode (its cost: the unplanned renewal, its possession, a penalty and 1 k€ per "
+            f"MGT left to the horizon, CostModel.failure_cost); thresholds tuned on {cfg.tune_episodes} other episodes (seeds {cfg.tune_seed}–"
             f"{cfg.tune_seed + cfg.tune_episodes - 1}).\n")  # fmt: skip
     return head + "\n".join(lines) + "\n" + foot
 

@@ -19,8 +19,8 @@ crossing with their wear, plastic deformation and sleeper forces; an adaptive su
 Action: ``MultiDiscrete([3 + len(designs), 2, 1 + len(pad_levels)])``:
 
 * ``action[0]`` rail work on nose and wing rail: 0 nothing, 1 grind (profile-correction grinding: the relative
-  height loss × ``effects.grind_residual``), 2 + k weld-restore to ``targets[k]`` — target 0 is the design
-  installed now, target k ≥ 1 the ``designs[k - 1]`` (a :class:`~crossing_env.Design` of wing-rail/nose
+  height loss × ``effects.grind_residual``), 2 + k weld-restore to ``targets[k]`` — target 0 is the crossing as
+  built (``design``), target k ≥ 1 the ``designs[k - 1]`` (a :class:`~crossing_env.Design` of wing-rail/nose
   offsets from the design levers, welded in: the crossing's profile changes, its height loss and hardening
   restart from zero);
 * ``action[1]`` 1: tamp the crossing zone (settlement × ``effects.tamp_residual``, the ballast consolidates
@@ -50,14 +50,15 @@ Observation: ``Box(low, high, (n,), float32)`` with finite bounds (values clippe
 * the settlement [mm] of every sleeper in the layout's impact zone (45.6–49.7 m) and the differential
   settlement [mm] over the settlement window — 0–100 mm;
 * the last impact ratio (the traffic-weighted mean of the last update's nose impact loads over their static
-  wheel loads, 0–10) and its trend (the change since the previous step, −5…5);
+  wheel loads, 0–10) and its trend (the change of the measured ratio since the previous inspection, −5…5);
 * MGT since the last grinding, weld restoration, tamping, pad replacement [100 MGT] (0–20), the pad level and
   the installed target in unit coordinates (0–1), the steps since the last inspection (0–1000) and the
   progress (MGT / horizon, 0–1).
 
 Inspections (``inspection=``, a :class:`Inspection` or a dict of its fields; default: exact every step): the
 condition elements (height losses, settlement, impact and its trend) are only measured every ``interval``
-steps (at reset and when ``t % interval == 0``; in between the last measurement is held and the "steps since
+steps (at reset, when ``t % interval == 0``, after a step with maintenance — the work is measured when it is
+done — and at the episode's last step; in between the last measurement is held and the "steps since
 inspection" element counts) and with Gaussian noise (``height_sd_m``, ``settlement_sd_m``, ``impact_sd``
 relative), drawn from ``self.np_random`` and clipped at zero. The reward and the failure use the true state.
 
@@ -76,7 +77,8 @@ them are only as good as their calibration.
 
 ``info`` (reset and step): ``mgt``, ``condition`` (the true one: ``nose_loss_m``, ``wing_loss_m``,
 ``settlement_differential_m``, ``settlement_max_m``, ``impact_ratio``, ``impact_load_N``), ``pad_stiffness``
-[N/m], ``target`` (installed), ``inspected``; on step also ``costs`` (EUR: ``maintenance``, ``traffic``,
+[N/m], ``target`` (installed), ``inspected``, ``traffic`` (the episode's traffic mix's name), ``episode_seed``
+(the damage samples' seed drawn at reset); on step also ``costs`` (EUR: ``maintenance``, ``traffic``,
 ``failure``, ``total``), ``actions`` (names of what was done), ``possession_h``, ``updates``, ``failure``
 (criteria met, empty if none), ``valid`` (every sampled passage inside the model's validity envelope,
 :mod:`sim_core.validity`) and ``invalid_passages``, ``max_change_m`` (largest height change of an update).
@@ -195,6 +197,9 @@ class CrossingMaintenanceEnv(gym.Env):
                  initial_pad: int = 1, costs: Any = None, effects: Any = None, inspection: Any = None,
                  nose_stations: tuple = NOSE_STATIONS, wing_stations: tuple = WING_STATIONS,
                  cache: Any = "default", render_mode: str | None = None):  # fmt: skip
+        for name, v in (("step_mgt", step_mgt), ("horizon_mgt", horizon_mgt), ("max_change_m", max_change_m)):
+            if isinstance(v, bool):
+                raise ParameterError(f"{name} must be a number, got {v!r}")
         self.step_mgt = require_in_range("step_mgt", step_mgt, 0.01, 100.0, unit="MGT")
         self.horizon_mgt = require_in_range("horizon_mgt", horizon_mgt, self.step_mgt, 2000.0, unit="MGT")
         self.n_steps = int(math.ceil(self.horizon_mgt / self.step_mgt - 1e-9))
@@ -212,6 +217,8 @@ class CrossingMaintenanceEnv(gym.Env):
                                      f"{mix.name!r}), got {samples}")  # fmt: skip
         self.max_change_m = require_in_range("max_change_m", max_change_m, 1e-5, 5e-3, unit="m")
         self.max_updates = require_int("max_updates", max_updates, minimum=1)
+        if self.max_updates > 100:
+            raise ParameterError(f"max_updates must be at most 100 updates a step, got {max_updates}")
         design = Design() if design is None else design
         if not isinstance(design, Design) or not isinstance(designs, (list, tuple)) or \
                 not all(isinstance(d, Design) for d in designs):  # fmt: skip
@@ -262,6 +269,7 @@ class CrossingMaintenanceEnv(gym.Env):
         high = np.array([n[2] for n in self._names], np.float32)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self._state = None
+        self._history: list[dict] = []
         self._pending = None  # an evaluation of the current state that the next update can use
         self._done = True
 
@@ -329,9 +337,10 @@ class CrossingMaintenanceEnv(gym.Env):
         self._since = {a: 0.0 for a in ("grind", "weld", "tamp", "pads")}
         self._impact, self._impact_ratio = self._measure_impact()
         self._trend = 0.0
-        self._history = [self._history_row(0.0, (), 0.0)]
+        self._history = [self._history_row(0.0, (), False)]
         self._done = False
         self._last_inspection = 0
+        self._observed = None
         self._observed = self._inspect()
         return self._obs(), self._info(inspected=True)
 
@@ -340,8 +349,8 @@ class CrossingMaintenanceEnv(gym.Env):
             raise RuntimeError("CrossingMaintenanceEnv.step: call reset() first (the episode has not started or is over)")
         try:
             a = np.asarray(action)
-            ok = a.shape == self.action_space.shape and np.all(np.isfinite(a.astype(float))) and \
-                np.all(a.astype(float) == np.round(a.astype(float)))  # fmt: skip
+            ok = a.dtype.kind in "iuf" and a.shape == self.action_space.shape and \
+                np.all(np.isfinite(a.astype(float))) and np.all(a.astype(float) == np.round(a.astype(float)))  # fmt: skip
         except (TypeError, ValueError):
             ok = False
         if not ok or not self.action_space.contains(a.astype(np.int64)):
@@ -362,8 +371,10 @@ class CrossingMaintenanceEnv(gym.Env):
         terminated = bool(failure)
         truncated = (not terminated) and self._state.mgt >= self.horizon_mgt - 1e-9
         self._done = terminated or truncated
-        self._history.append(self._history_row(total, done_actions, failure_cost))
-        inspected = self._t % self.inspection.interval == 0 or self._done
+        self._history.append(self._history_row(total, done_actions, bool(failure)))
+        # the last step and a step with maintenance end with an inspection (the work is measured when it is done:
+        # a held measurement of the crossing before the work would ask for the same work again)
+        inspected = self._t % self.inspection.interval == 0 or self._done or bool(done_actions)
         if inspected:
             self._last_inspection = self._t
             self._observed = self._inspect()
@@ -483,7 +494,8 @@ class CrossingMaintenanceEnv(gym.Env):
         out["differential"] = float(noisy(self._condition()["settlement_differential_m"], ins.settlement_sd_m))
         out["impact"] = float(noisy(self._impact_ratio * (1.0 + (rng.normal(0.0, ins.impact_sd) if ins.impact_sd
                                                                  else 0.0)), 0.0))  # fmt: skip
-        out["trend"] = self._trend
+        previous = getattr(self, "_observed", None)
+        out["trend"] = 0.0 if previous is None or self._t == 0 else out["impact"] - previous["impact"]
         return out
 
     def _obs(self) -> np.ndarray:
@@ -503,11 +515,11 @@ class CrossingMaintenanceEnv(gym.Env):
                 "pad_stiffness": float(self.pad_levels[self._pad]), "target": self._target, "inspected": inspected,
                 "traffic": self.traffics[self._traffic_index].name, "episode_seed": self._seed}  # fmt: skip
 
-    def _history_row(self, cost: float, actions: tuple, failure_cost: float) -> dict:
+    def _history_row(self, cost: float, actions: tuple, failed: bool) -> dict:
         c = self._condition()
         total = (self._history[-1]["cumulative_cost"] if self._t else 0.0) + cost
         return {"mgt": float(self._state.mgt), **c, "cost": cost, "cumulative_cost": total, "actions": actions,
-                "failure": failure_cost > 0}  # fmt: skip
+                "failure": failed}  # fmt: skip
 
     @property
     def history(self) -> list[dict]:
@@ -522,8 +534,8 @@ class CrossingMaintenanceEnv(gym.Env):
             return None
         from .render import render_maintenance
 
-        return render_maintenance(self._history, self.costs, self.horizon_mgt, title=self.traffics[self._traffic_index].name
-                                  if self._state is not None else "")  # fmt: skip
+        title = self.traffics[self._traffic_index].name if self._state is not None else "no episode yet"
+        return render_maintenance(self._history, self.costs, self.horizon_mgt, title=title)
 
     def close(self):
         self._sim = None

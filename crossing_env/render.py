@@ -157,6 +157,9 @@ def render_maintenance(history, costs, horizon_mgt: float, title: str = "") -> n
     fig = Figure(figsize=(WIDTH / DPI, HEIGHT / DPI), dpi=DPI)
     FigureCanvasAgg(fig)
     ax_c, ax_i, ax_k = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]})
+    if not history:  # before the first reset
+        history = [{"mgt": 0.0, "nose_loss_m": 0.0, "wing_loss_m": 0.0, "settlement_differential_m": 0.0,
+                    "impact_ratio": 0.0, "cumulative_cost": 0.0, "actions": (), "failure": False}]  # fmt: skip
     mgt = np.array([r["mgt"] for r in history])
     for key, colour, name in (("nose_loss_m", RAIL_COLOURS[3], "nose height loss"),
                               ("wing_loss_m", RAIL_COLOURS[2], "wing-rail height loss"),

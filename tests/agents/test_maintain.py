@@ -70,6 +70,15 @@ def test_policies_refuse_bad_parameters_naming_field_and_range():
         Interval(tamp_every_mgt=0.5)
     with pytest.raises(ParameterError, match="has no 'wing_loss_max_mm'"):
         Threshold(weld_at_mm=3.0).act({"nose_loss_max_mm": 1.0}, {})
+    with pytest.raises(ParameterError, match=r"grind_at_mm \(--grind-at-mm, 3 mm\) must be below weld_at_mm"):
+        Threshold(weld_at_mm=2.0, grind_at_mm=3.0)
+
+
+def test_study_refuses_training_on_the_evaluation_episodes():
+    from agents.maintenance_study import BaselinesConfig
+
+    with pytest.raises(ParameterError, match=r"train_seeds \[0, 1001\] overlap the evaluation seeds 1000–1002"):
+        BaselinesConfig(train_seeds=(0, 1001))
 
 
 def test_policy_files_and_pickling(tmp_path):

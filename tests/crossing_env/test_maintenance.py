@@ -111,10 +111,15 @@ def test_child_process_makes_the_env_by_id_and_matches():
     assert np.array_equal(res["obs"], obs) and np.array_equal(res["obs2"], obs2) and res["reward"] == reward
 
 
-def test_pickled_env_continues_identically():
-    env = CrossingMaintenanceEnv(**TINY)
+@pytest.mark.parametrize("when", ["after a tamping", "right after reset, noisy inspections"])
+def test_pickled_env_continues_identically(when):
+    noisy = when.startswith("right")
+    env = CrossingMaintenanceEnv(**TINY, inspection={"height_sd_m": 1e-4, "impact_sd": 0.05} if noisy else None)
     env.reset(seed=2)
-    env.step(np.array([0, 1, 0]))
+    if not noisy:
+        env.step(np.array([0, 1, 0]))
+    else:
+        assert env._pending is not None  # the reset's evaluation travels with the env and serves the first update
     clone = pickle.loads(pickle.dumps(env))
     assert clone._sim is None
     r1 = env.step(NOTHING)
@@ -146,6 +151,9 @@ def test_actions_change_the_condition_as_documented_and_cost_what_the_model_says
     assert info["costs"]["maintenance"] == 0.0 and info["actions"] == ()
     assert r == pytest.approx(-info["costs"]["total"] / 1e3)
     assert info["costs"]["total"] == pytest.approx(info["costs"]["traffic"])
+    # the update is priced on the crossing it starts from: as built, at the impact measured at reset
+    reset_ratio = env.history[0]["impact_ratio"]
+    assert info["costs"]["traffic"] == pytest.approx(costs.traffic_cost(1.0, reset_ratio, 0.0, 0.0, 0.0), rel=1e-12)
     # grinding halves the height loss, tamping leaves 30 % of the settlement (MaintenanceEffects' defaults):
     # check on the state right after the maintenance, before the step's traffic
     state = env._state
@@ -155,7 +163,9 @@ def test_actions_change_the_condition_as_documented_and_cost_what_the_model_says
     assert np.allclose(s.settlement, 0.3 * state.settlement) and not s.cycles.any()
     env._state = state  # undo: the step below does the same through the public API
     env._since = {k: 1.0 for k in env._since}
+    totals = [env.history[1]["cost"]]
     _, r, _, _, info = env.step(np.array([1, 1, 0]))
+    totals.append(info["costs"]["total"])
     assert info["actions"] == ("grind", "tamp") and info["possession_h"] == 5.0
     assert info["costs"]["maintenance"] == pytest.approx(costs.action_cost("grind") + costs.action_cost("tamp"))
     assert info["costs"]["maintenance"] == pytest.approx(1500 + 3000 + 2000 * (2 + 3))
@@ -167,6 +177,8 @@ def test_actions_change_the_condition_as_documented_and_cost_what_the_model_says
     # weld restoration: the crossing as built again (height loss from this step's traffic only), new pads
     _, _, _, _, info = env.step(np.array([2, 0, 3]))
     assert info["actions"] == ("weld", "pads") and info["pad_stiffness"] == 240e6
+    totals.append(info["costs"]["total"])
+    assert env.history[-1]["cumulative_cost"] == pytest.approx(sum(totals))
     assert info["condition"]["nose_loss_m"] < before["nose_loss_m"] * 1.5  # one MGT of fresh wear
     assert obs[names.index("pad_level")] == 0.5 and env._obs()[names.index("pad_level")] == 1.0
 
@@ -192,6 +204,11 @@ def test_failure_terminates_with_its_cost_and_names_the_criterion():
     assert info["costs"]["failure"] == pytest.approx(CostModel().failure_cost(1.0)) == pytest.approx(161_000.0)
     assert r == pytest.approx(-info["costs"]["total"] / 1e3) and r < -160.0
     assert env.history[-1]["failure"]
+    free = CrossingMaintenanceEnv(**TINY, costs={"height_loss_limit_m": 1e-4, "renewal_cost": 0.0, "failure_penalty": 0.0,
+                                                 "renewal_possession_h": 0.0, "lost_service_cost_per_mgt": 0.0})  # fmt: skip
+    free.reset(seed=0)
+    *_, term, _, info = free.step(NOTHING)
+    assert term and info["costs"]["failure"] == 0.0 and free.history[-1]["failure"]  # failed, though it cost nothing
 
 
 def test_inspections_every_k_steps_hold_the_measurement_and_noise_is_seeded():
@@ -206,6 +223,14 @@ def test_inspections_every_k_steps_hold_the_measurement_and_noise_is_seeded():
     o2, *_, info2 = env.step(NOTHING)
     assert info2["inspected"] and o2[i_since] == 0.0
     assert o2[i_max] == pytest.approx(info2["condition"]["nose_loss_m"] * 1e3, rel=1e-6)
+    # a step with maintenance is measured (else a held reading of the crossing before the work asks for it again)
+    kw = {**TINY, "horizon_mgt": 4.0, "inspection": {"interval": 3}}
+    env = CrossingMaintenanceEnv(**kw)
+    env.reset(seed=4)
+    env.step(NOTHING)
+    o, *_, info = env.step(np.array([2, 0, 0]))
+    assert info["inspected"] and o[i_since] == 0.0
+    assert o[i_max] == pytest.approx(info["condition"]["nose_loss_m"] * 1e3, rel=1e-6)
     noisy = {**TINY, "inspection": {"height_sd_m": 1e-4}}
     a, b = CrossingMaintenanceEnv(**noisy), CrossingMaintenanceEnv(**noisy)
     a.reset(seed=9), b.reset(seed=9)
@@ -217,6 +242,7 @@ def test_inspections_every_k_steps_hold_the_measurement_and_noise_is_seeded():
 
 def test_render_draws_condition_and_cost_history():
     env = CrossingMaintenanceEnv(**TINY, render_mode="rgb_array")
+    assert env.render().shape == (540, 720, 3)  # before any episode: empty axes, no error
     env.reset(seed=0)
     first = env.render()
     env.step(np.array([1, 1, 0]))
@@ -232,6 +258,8 @@ def test_render_draws_condition_and_cost_history():
     ({"samples": 0}, "samples must be >= 1"),
     ({"samples": 1}, r"samples must be at least the number of traffic classes with a share \(2 in"),
     ({"max_updates": 0}, "max_updates must be >= 1"),
+    ({"max_updates": 10**9}, "max_updates must be at most 100"),
+    ({"step_mgt": True}, "step_mgt must be a number"),
     ({"fidelity": "coarse"}, "fidelity must be"),
     ({"pad_levels": (120e6, 1e6)}, r"pad_levels\[1\] must lie in \[1e\+07, 5e\+09\] N/m"),
     ({"pad_levels": ()}, "at least one pad stiffness"),
@@ -250,7 +278,8 @@ def test_bad_arguments_are_refused_by_name(kw, match):
         CrossingMaintenanceEnv(**{**TINY, **kw})
 
 
-@pytest.mark.parametrize("action", [[0, 0], [3, 0, 0], [0, 2, 0], [0, 0, -1], [0.5, 0, 0], [np.nan, 0, 0], "x"])
+@pytest.mark.parametrize("action", [[0, 0], [3, 0, 0], [0, 2, 0], [0, 0, -1], [0.5, 0, 0], [np.nan, 0, 0], "x",
+                                    ["1", "0", "0"], [True, False, False]])
 def test_bad_actions_are_refused(action):
     env = CrossingMaintenanceEnv(**TINY)
     env.reset(seed=0)

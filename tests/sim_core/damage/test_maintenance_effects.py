@@ -56,3 +56,30 @@ def test_config_changes_for_a_new_design_and_new_pads():
         with_pads(c, 1e6)
     with pytest.raises(ParameterError, match=r"MaintenanceEffects.grind_residual must lie in \[0, 1\]"):
         MaintenanceEffects(grind_residual=-0.1)
+
+
+def test_without_the_reference_passage_the_damage_is_the_same_and_its_columns_nan():
+    """DamageConfig.reference_passage=False (the maintenance env's setting): one passage fewer, the same update."""
+    import math
+
+    from sim_core import Simulator
+    from sim_core.damage import init_damage, step
+    from sim_core.damage.run import influence_of
+
+    sim = Simulator(notices=False)
+    tiny = dict(samples=2, x_start=44.6, distance=5.0, mgt=0.2, max_step_mgt=0.1, min_step_mgt=0.05, max_change_m=1e-3)
+    rows, states = [], []
+    for ref in (True, False):
+        cfg = DamageConfig(**tiny, reference_passage=ref)
+        s0 = init_damage(cfg, influence_of(cfg, sim).sleeper_x)
+        new, row, _ = step(cfg, s0, sim, influence_of(cfg, sim))
+        rows.append(row)
+        states.append(new)
+    assert rows[0]["reference_impact_load_N"] > 50e3 and math.isnan(rows[1]["reference_impact_load_N"])
+    assert math.isnan(rows[1]["reference_wing_peak_N"])
+    for n in ("wing", "nose"):
+        assert np.array_equal(states[0].height_loss(n), states[1].height_loss(n)) and states[0].height_loss(n).any()
+    assert np.array_equal(states[0].settlement, states[1].settlement)
+    assert rows[0]["impact_load_N"] == rows[1]["impact_load_N"]
+    with pytest.raises(ParameterError, match="DamageConfig.reference_passage must be True or False"):
+        DamageConfig(reference_passage=1)
