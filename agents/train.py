@@ -65,7 +65,7 @@ class TrainConfig:
     n_envs: int = 2
     vec: str = "subproc"
     scenarios: str = "random"
-    fidelity: str = "default"
+    fidelity: str | None = None  # None: the env's own ("default" for design, "fast" for maintenance)
     stretch: str = "paper"
     n_control: int = 6
     eval_freq: int = 0

@@ -42,7 +42,7 @@ class CheckConfig:
     seeds: tuple = (0, 1, 2)
     settings: dict = field(default_factory=lambda: {
         "env defaults": {},
-        "baseline study": {"step_mgt": 10.0, "max_updates": 2},
+        "baseline study": {"step_mgt": 10.0, "samples": 2, "max_updates": 2},  # BaselinesConfig's settings
     })  # fmt: skip
     quick: bool = False
 
