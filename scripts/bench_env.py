@@ -167,7 +167,8 @@ def bench_maintenance(a, out):
     from crossing_env.maintenance import CrossingMaintenanceEnv
 
     res = {}
-    for label, kw in (("defaults", {}), ("study (10 MGT, ≤ 2 updates)", {"step_mgt": 10.0, "max_updates": 2})):
+    for label, kw in (("defaults", {}), ("study (10 MGT, 2 samples, ≤ 2 updates)",
+                                          {"step_mgt": 10.0, "samples": 2, "max_updates": 2})):
         env = CrossingMaintenanceEnv(**kw)
         env.reset(seed=0)  # warm-up: track model, numba
         t0 = time.perf_counter()
