@@ -170,12 +170,24 @@ def run(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
         return _train_maintenance(cfg, out) if cfg.env == "maintenance" else _train(cfg, out)
 
 
+def _eval_callback(cfg: TrainConfig, out: Path, venv, eval_venv):
+    """An EvalCallback on ``eval_venv`` every ``cfg.eval_freq`` timesteps, normalised with the training statistics
+    (frozen), writing to ``out/eval``."""
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    eval_env = VecNormalize(eval_venv, norm_obs=True, norm_reward=False, training=False)
+    eval_env.obs_rms = venv.obs_rms
+    return EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(1, cfg.eval_freq // cfg.n_envs),
+                        log_path=str(out / "eval"), best_model_save_path=str(out / "eval"), deterministic=True)
+
+
 def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
     """PPO or A2C on the maintenance env (module docstring); writes the same files as the design path but
     best_design.json (there is no design)."""
     import torch
     from stable_baselines3 import A2C, PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
@@ -195,13 +207,9 @@ def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
         callbacks.append(CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(out / "checkpoints"),
                                             name_prefix=cfg.algo, save_vecnormalize=True))  # fmt: skip
     if cfg.eval_freq:
-        eval_env = VecNormalize(make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy", env_id=MAINTENANCE_ENV_ID,
-                                             info_keywords=("mgt",), **kwargs),
-                                norm_obs=True, norm_reward=False, training=False)  # fmt: skip
-        eval_env.obs_rms = venv.obs_rms
-        callbacks.append(EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes,
-                                      eval_freq=max(1, cfg.eval_freq // cfg.n_envs), log_path=str(out / "eval"),
-                                      best_model_save_path=str(out / "eval"), deterministic=True))  # fmt: skip
+        callbacks.append(_eval_callback(cfg, out, venv, make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy",
+                                                                     env_id=MAINTENANCE_ENV_ID,
+                                                                     info_keywords=("mgt",), **kwargs)))  # fmt: skip
     t0 = time.perf_counter()
     model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks), progress_bar=cfg.progress_bar)
     wall = time.perf_counter() - t0
@@ -217,7 +225,7 @@ def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
 
 def _train(cfg: TrainConfig, out: Path) -> dict:
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
@@ -236,13 +244,8 @@ def _train(cfg: TrainConfig, out: Path) -> dict:
         callbacks.append(CheckpointCallback(max(1, cfg.checkpoint_freq // cfg.n_envs), str(out / "checkpoints"),
                                             name_prefix=cfg.algo, save_vecnormalize=True))  # fmt: skip
     if cfg.eval_freq:
-        eval_env = VecNormalize(make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy", **{**env_kwargs(cfg),
-                                                                                        "scenarios": "reference"}),
-                                norm_obs=True, norm_reward=False, training=False)  # fmt: skip
-        eval_env.obs_rms = venv.obs_rms
-        callbacks.append(EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes,
-                                      eval_freq=max(1, cfg.eval_freq // cfg.n_envs), log_path=str(out / "eval"),
-                                      best_model_save_path=str(out / "eval"), deterministic=True))  # fmt: skip
+        callbacks.append(_eval_callback(cfg, out, venv, make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy",
+                                                                     **{**env_kwargs(cfg), "scenarios": "reference"})))
     t0 = time.perf_counter()
     model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
                 progress_bar=cfg.progress_bar)  # fmt: skip

@@ -139,7 +139,6 @@ Version history
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import gymnasium as gym
@@ -149,6 +148,7 @@ from sim_core.validate import ParameterError, require_in_range, require_int, req
 
 from sim_core.simulator import Simulator
 
+from ._args import cache_arg, render_mode_arg
 from .evaluate import (
     AGGREGATES,
     STRETCHES,
@@ -226,13 +226,8 @@ class CrossingDesignEnv(gym.Env):
         if reset_passage is not None and not isinstance(reset_passage, bool):
             raise ParameterError(f"reset_passage must be None, True or False, got {reset_passage!r}")
         self.reset_passage = (self.horizon > 1) if reset_passage is None else reset_passage
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                                 f"got {render_mode!r}")  # fmt: skip
-        self.render_mode = render_mode
-        if not (cache is None or isinstance(cache, (str, os.PathLike))):
-            raise ParameterError(f"cache must be 'default', a directory or None, got {cache!r}")
-        self.cache = cache
+        self.render_mode = render_mode_arg(self.metadata["render_modes"], render_mode)
+        self.cache = cache_arg(cache)
 
         wheels = self.distribution.wheels if self.distribution is not None else [p.wheel for p in self.fixed_scenarios]
         self.observation_layout = ObservationLayout(self.design_space.dim, observation_wheels(wheels))

@@ -114,6 +114,7 @@ from sim_core.serialize import from_data
 from sim_core.validate import ParameterError, require_in_range, require_int
 
 from .costs import CostModel
+from ._args import cache_arg, render_mode_arg
 from .evaluate import Design
 
 __all__ = ["CrossingMaintenanceEnv", "Inspection", "MAINTENANCE_ENV_VERSION"]
@@ -249,13 +250,8 @@ class CrossingMaintenanceEnv(gym.Env):
             except TypeError:
                 raise ParameterError(f"{rail}_stations must be a sequence of positions in m, got {stations!r}") from None
             self.stations[rail] = xs
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ParameterError(f"render_mode must be None or one of {self.metadata['render_modes']}, "
-                                 f"got {render_mode!r}")  # fmt: skip
-        self.render_mode = render_mode
-        if not (cache is None or isinstance(cache, (str, os.PathLike))):
-            raise ParameterError(f"cache must be 'default', a directory or None, got {cache!r}")
-        self.cache = cache
+        self.render_mode = render_mode_arg(self.metadata["render_modes"], render_mode)
+        self.cache = cache_arg(cache)
         # every configuration the env can reach is checked now (targets x pads), not in the middle of an episode
         for t in range(len(self.targets)):
             for p in range(len(self.pad_levels)):
