@@ -170,7 +170,9 @@ def bench_maintenance(a, out):
     for label, kw in (("defaults", {}), ("study (10 MGT, 2 samples, ≤ 2 updates)",
                                           {"step_mgt": 10.0, "samples": 2, "max_updates": 2})):
         env = CrossingMaintenanceEnv(**kw)
-        env.reset(seed=0)  # warm-up: track model, numba
+        env.reset(seed=0)  # warm-up: track model, numba — and two steps: the first damaged surface compiles its paths
+        env.step(np.array([0, 0, 0]))
+        env.step(np.array([0, 0, 0]))
         t0 = time.perf_counter()
         env.reset(seed=1)
         reset = time.perf_counter() - t0
