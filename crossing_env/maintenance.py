@@ -112,6 +112,7 @@ from sim_core.layout import LAYOUT
 from sim_core.scenario import REFERENCE_PAD_STIFFNESS
 from sim_core.serialize import from_data
 from sim_core.validate import ParameterError, require_in_range, require_int
+from sim_core.vehicle import WheelParameters
 
 from .costs import CostModel
 from ._args import cache_arg, render_mode_arg
@@ -332,7 +333,6 @@ class CrossingMaintenanceEnv(gym.Env):
         self._t = 0
         self._since = {a: 0.0 for a in ("grind", "weld", "tamp", "pads")}
         self._impact, self._impact_ratio = self._measure_impact()
-        self._trend = 0.0
         self._history = [self._history_row(0.0, (), False)]
         self._done = False
         self._last_inspection = 0
@@ -418,7 +418,7 @@ class CrossingMaintenanceEnv(gym.Env):
         cfg = dataclasses.replace(self._config, mgt=target)
         cost, updates, invalid, change = 0.0, 0, 0, 0.0
         influence = self._influence(cfg)
-        previous, start = self._impact_ratio, self._state.mgt
+        start = self._state.mgt
         while self._state.mgt < target - 1e-9:
             t0 = time.perf_counter()
             # the reset's evaluation of the crossing as built serves the first update (same state, samples)
@@ -438,7 +438,6 @@ class CrossingMaintenanceEnv(gym.Env):
             self._state = new
         for a in self._since:
             self._since[a] += self._state.mgt - start
-        self._trend = self._impact_ratio - previous
         return cost, updates, invalid, change
 
     def _impact_of(self, ev) -> tuple[float, float]:
@@ -447,7 +446,7 @@ class CrossingMaintenanceEnv(gym.Env):
         w = np.asarray(ev.weights, float)
         if w.sum() <= 0:
             w = np.array([s.axles_per_mgt for s in ev.samples], float)
-        static = np.array([s.traffic_class.axle_load * 9.81 / 2.0 for s in ev.samples])
+        static = np.array([WheelParameters(axle_load=s.traffic_class.axle_load).static_load for s in ev.samples])
         ratio = float(np.dot(w, ev.impact / static) / w.sum())
         load = float(np.dot(w, ev.impact) / w.sum())
         if not (math.isfinite(ratio) and math.isfinite(load)):
@@ -490,7 +489,7 @@ class CrossingMaintenanceEnv(gym.Env):
         out["differential"] = float(noisy(self._condition()["settlement_differential_m"], ins.settlement_sd_m))
         out["impact"] = float(noisy(self._impact_ratio * (1.0 + (rng.normal(0.0, ins.impact_sd) if ins.impact_sd
                                                                  else 0.0)), 0.0))  # fmt: skip
-        previous = getattr(self, "_observed", None)
+        previous = self._observed
         out["trend"] = 0.0 if previous is None or self._t == 0 else out["impact"] - previous["impact"]
         return out
 

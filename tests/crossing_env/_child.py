@@ -9,7 +9,9 @@ from __future__ import annotations
 import sys
 
 
-def make_and_step(queue, env_id: str, kwargs: dict, seed: int, action) -> None:
+def make_and_step(queue, env_id: str, kwargs: dict, seed: int, action, design_info: bool = True) -> None:
+    """Make ``env_id``, reset with ``seed``, step ``action`` and put what the parent compares on ``queue``;
+    ``design_info``: also the design env's ``info["scenario"]`` and ``info["evaluation"]``."""
     try:
         already = "crossing_env" in sys.modules
         import gymnasium as gym
@@ -17,22 +19,9 @@ def make_and_step(queue, env_id: str, kwargs: dict, seed: int, action) -> None:
         env = gym.make(env_id, **kwargs)
         obs, info = env.reset(seed=seed)
         obs2, reward, terminated, truncated, info2 = env.step(action)
-        queue.put({"imported_before_make": already, "obs": obs, "scenario": info["scenario"], "obs2": obs2,
-                   "reward": reward, "terminated": terminated, "evaluation": info2["evaluation"]})  # fmt: skip
-    except BaseException as exc:  # report, never hang the parent
-        queue.put({"error": repr(exc)})
-
-
-def make_and_step_plain(queue, env_id: str, kwargs: dict, seed: int, action) -> None:
-    """As :func:`make_and_step` for an env whose info has no scenario (the maintenance env)."""
-    try:
-        already = "crossing_env" in sys.modules
-        import gymnasium as gym
-
-        env = gym.make(env_id, **kwargs)
-        obs, info = env.reset(seed=seed)
-        obs2, reward, terminated, truncated, info2 = env.step(action)
-        queue.put({"imported_before_make": already, "obs": obs, "obs2": obs2, "reward": reward,
-                   "terminated": terminated})  # fmt: skip
+        out = {"imported_before_make": already, "obs": obs, "obs2": obs2, "reward": reward, "terminated": terminated}
+        if design_info:
+            out.update(scenario=info["scenario"], evaluation=info2["evaluation"])
+        queue.put(out)
     except BaseException as exc:  # report, never hang the parent
         queue.put({"error": repr(exc)})

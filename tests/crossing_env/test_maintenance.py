@@ -13,7 +13,7 @@ from crossing_env import CostModel, Design
 from crossing_env.maintenance import CrossingMaintenanceEnv
 from sim_core.validate import ParameterError
 
-from ._child import make_and_step_plain
+from ._child import make_and_step
 
 ID = "crossing_env:CrossingMaintenance-v0"
 # two 1-MGT steps, two passages per update (one per traffic class), one update per step (≈ 0.6 s a step at fast)
@@ -97,7 +97,7 @@ def test_seeded_episodes_are_identical_and_seeds_differ():
 def test_child_process_makes_the_env_by_id_and_matches():
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    p = ctx.Process(target=make_and_step_plain, args=(q, ID, TINY, 11, NOTHING))
+    p = ctx.Process(target=make_and_step, args=(q, ID, TINY, 11, NOTHING, False))
     p.start()
     try:
         res = q.get(timeout=240)
