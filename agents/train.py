@@ -182,12 +182,34 @@ def _eval_callback(cfg: TrainConfig, out: Path, venv, eval_venv):
                         log_path=str(out / "eval"), best_model_save_path=str(out / "eval"), deterministic=True)
 
 
+def _learn_and_save(model, venv, callbacks: list, cfg: TrainConfig, out: Path) -> float:
+    """Train, save the model and the normalisation statistics, and return the wall time in s. The logger's
+    files (``progress.csv``, TensorBoard events) and every environment are closed whatever happens, so that an
+    interrupted or failed run leaves no open file behind."""
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+
+    try:
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
+                    progress_bar=cfg.progress_bar)  # fmt: skip
+        wall = time.perf_counter() - t0
+        model.save(out / "model.zip")
+        venv.save(str(out / "vecnormalize.pkl"))
+        return wall
+    finally:
+        model.logger.close()
+        venv.close()
+        for cb in callbacks:
+            if isinstance(cb, EvalCallback):
+                cb.eval_env.close()
+
+
 def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
     """PPO or A2C on the maintenance env (module docstring); writes the same files as the design path but
     best_design.json (there is no design)."""
     import torch
     from stable_baselines3 import A2C, PPO
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
@@ -210,12 +232,7 @@ def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
         callbacks.append(_eval_callback(cfg, out, venv, make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy",
                                                                      env_id=MAINTENANCE_ENV_ID,
                                                                      info_keywords=("mgt",), **kwargs)))  # fmt: skip
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks), progress_bar=cfg.progress_bar)
-    wall = time.perf_counter() - t0
-    model.save(out / "model.zip")
-    venv.save(str(out / "vecnormalize.pkl"))
-    venv.close()
+    wall = _learn_and_save(model, venv, callbacks, cfg, out)
     summary = {"algo": cfg.algo, "env": cfg.env, "requested_timesteps": cfg.total_timesteps,
                "total_timesteps": int(model.num_timesteps), "env_steps_mgt": cfg.step_mgt, "wall_time_s": wall,
                "hyperparameters": hyper}  # fmt: skip
@@ -225,7 +242,7 @@ def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:
 
 def _train(cfg: TrainConfig, out: Path) -> dict:
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
@@ -246,13 +263,7 @@ def _train(cfg: TrainConfig, out: Path) -> dict:
     if cfg.eval_freq:
         callbacks.append(_eval_callback(cfg, out, venv, make_vec_env(1, seed=cfg.seed + 10_000, vec="dummy",
                                                                      **{**env_kwargs(cfg), "scenarios": "reference"})))
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
-                progress_bar=cfg.progress_bar)  # fmt: skip
-    wall = time.perf_counter() - t0
-    model.save(out / "model.zip")
-    venv.save(str(out / "vecnormalize.pkl"))
-    venv.close()
+    wall = _learn_and_save(model, venv, callbacks, cfg, out)
     from crossing_env.evaluate import resolve_scenarios
 
     per_step = len(resolve_scenarios("robust")) if cfg.scenarios == "robust" else 1

@@ -5,8 +5,10 @@ maintenance with a few timesteps."""
 from __future__ import annotations
 
 import csv
+import gc
 import json
 import pickle
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -190,9 +192,13 @@ def test_train_maintenance_env(tmp_path, algo):
     from agents import train
 
     out = tmp_path / algo
-    code = train.main(["--env", "maintenance", "--algo", algo, "--total-timesteps", "4", "--seed", "3", "--out",
-                       str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", *TINY])  # fmt: skip
+    with warnings.catch_warnings(record=True) as rec:  # the run closes its logger's files and its envs
+        warnings.simplefilter("always")
+        code = train.main(["--env", "maintenance", "--algo", algo, "--total-timesteps", "4", "--seed", "3", "--out",
+                           str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", *TINY])  # fmt: skip
+        gc.collect()
     assert code == 0
+    assert [str(w.message) for w in rec if issubclass(w.category, ResourceWarning)] == []
     summary = json.loads((out / "summary.json").read_text())
     assert summary["env"] == "maintenance" and summary["total_timesteps"] == 4
     assert summary["hyperparameters"]["gamma"] == 0.99

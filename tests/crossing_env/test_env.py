@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import pickle
 import warnings
@@ -49,6 +50,7 @@ def test_gymnasium_and_sb3_env_checkers_pass_without_warnings(mode):
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
+    gc.collect()  # earlier tests' garbage warns (if at all) before recording: only the checkers' warnings count here
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         gym_check(make(design=mode, render_mode="rgb_array").unwrapped, skip_render_check=False)
@@ -60,6 +62,7 @@ def test_env_checkers_on_iterative_redesign():
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
+    gc.collect()  # earlier tests' garbage warns (if at all) before recording: only the checkers' warnings count here
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         gym_check(make(design="both", horizon=3).unwrapped)
