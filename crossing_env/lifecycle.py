@@ -16,9 +16,10 @@ not a calibration). The objective, to minimise, is a cost rate in k€ per MGT::
                        — or CostModel.failure_cost() / mgt if the end state meets a failure criterion
 
 * **traffic cost**: every update of the loop is charged at the condition it starts from (its row of
-  ``evolution.csv``: the traffic-mean nose impact of its valid sampled passages over the traffic's mean static
-  wheel load, the largest height losses of nose and wing rail, the differential settlement of the crossing
-  panel) for the ΔMGT it spans — the loop's own explicit Euler step, whose rates are those of its start too;
+  ``evolution.csv``: the impact ratio of its valid sampled passages — each one's nose impact over its own
+  class's static wheel load, traffic-weighted, :meth:`sim_core.damage.loop.UpdateEvaluation.impact_ratio`, the
+  definition the maintenance env scores too — the largest height losses of nose and wing rail, the
+  differential settlement of the crossing panel) for the ΔMGT it spans — the loop's own explicit Euler step, whose rates are those of its start too;
 * **restoration cost**: what the damage at the end calls for, pro rata — a weld restoration
   (``CostModel.action_cost("weld")``, possession included) in proportion to the worst height loss over its
   limit, and a tamping in proportion to the differential settlement over its limit: a design that uses up a
@@ -58,7 +59,6 @@ from sim_core.damage.loop import DAMAGE_STRETCH, DamageConfig
 from sim_core.damage.traffic import default_traffic
 from sim_core.layout import LAYOUT
 from sim_core.validate import ParameterError, require_finite, require_in_range, require_int, require_nonnegative
-from sim_core.vehicle import WheelParameters
 
 from .costs import CostModel
 from .evaluate import Design, _JsonMixin
@@ -133,18 +133,11 @@ class LifecycleSettings(_JsonMixin):
                             reference_passage=self.reference_passage)  # fmt: skip
 
 
-def static_wheel_load(traffic=None) -> float:
-    """The traffic's mean static wheel load [N]: the class shares weigh each class's ``axle_load · g / 2`` as the
-    loop's traffic-mean impact weighs its passages (by the axles each stands for)."""
-    traffic = default_traffic() if traffic is None else traffic
-    loads = [WheelParameters(axle_load=c.axle_load).static_load for c in traffic.classes]
-    return float(math.fsum(s * v for s, v in zip(traffic.shares, loads)))
-
-
 @dataclass(frozen=True)
 class LifecycleRow(_JsonMixin):
     """One update of the design's life: at ``mgt`` [MGT] for ``step_mgt`` [MGT]; impact_ratio: the traffic-mean
-    nose impact of its valid passages / the mean static wheel load (None: no valid passage); height losses and
+    nose impact over static wheel load of its valid passages (``evolution.csv``'s ``impact_ratio``; None: no
+    valid passage); height losses and
     differential settlement [m] at its start; passages, invalid_passages; traffic_cost [EUR] of its step."""
 
     mgt: float
@@ -165,7 +158,7 @@ class LifecycleResult(_JsonMixin):
     design, lifecycle (:class:`LifecycleSettings`); objective [k€/MGT] (minimise) = traffic_cost +
     restoration_cost + manufacturability_penalty + validity_penalty (each [k€/MGT]); violation, manufacturable,
     valid (every sampled passage inside the validity envelope), feasible (manufacturable and valid);
-    static_load [N] (the traffic's mean static wheel load); impact_ratio_first (the crossing as built),
+    impact_ratio_first (the crossing as built),
     impact_ratio_mean (ΔMGT-weighted over the updates), impact_ratio_final (the state at ``mgt``),
     impact_ratio_max (the largest update's) — None where no valid passage measured it; nose_height_loss_m,
     wing_height_loss_m, settlement_differential_m [m]: at the end; failures: the failure criteria the end state
@@ -184,7 +177,6 @@ class LifecycleResult(_JsonMixin):
     manufacturable: bool
     valid: bool
     feasible: bool
-    static_load: float
     impact_ratio_first: float | None
     impact_ratio_mean: float | None
     impact_ratio_final: float | None
@@ -270,13 +262,12 @@ def score_rows(design: Design, lifecycle: LifecycleSettings, rows, *, wall_time:
     costs = lifecycle.costs
     if not rows:
         raise ParameterError("score_rows: the damage loop returned no rows")
-    static = static_wheel_load()
     out_rows, traffic, ratios, steps = [], 0.0, [], []
     invalid_total = passages_total = 0
     reasons = []
     for r in rows:
-        load = float(r["impact_load_N"])
-        ratio = None if math.isnan(load) else _finite("impact ratio", load / static)
+        ratio = float(r["impact_ratio"])
+        ratio = None if math.isnan(ratio) else _finite("impact ratio", ratio)
         nose, wing = float(r["nose_height_loss_m"]), float(r["wing_height_loss_m"])
         settle = float(r["settlement_differential_m"])
         dmgt = float(r["step_mgt"])
@@ -317,7 +308,7 @@ def score_rows(design: Design, lifecycle: LifecycleSettings, rows, *, wall_time:
         design=design, lifecycle=lifecycle, objective=objective, traffic_cost=_finite("traffic_cost", traffic_k),
         restoration_cost=_finite("restoration_cost", restoration_k), manufacturability_penalty=float(manuf_pen),
         validity_penalty=float(valid_pen), violation=violation, manufacturable=manufacturable,
-        valid=invalid_total == 0, feasible=manufacturable and invalid_total == 0, static_load=static,
+        valid=invalid_total == 0, feasible=manufacturable and invalid_total == 0,
         impact_ratio_first=out_rows[0].impact_ratio, impact_ratio_mean=mean, impact_ratio_final=last.impact_ratio,
         impact_ratio_max=max(ratios) if ratios else None, nose_height_loss_m=last.nose_height_loss_m,
         wing_height_loss_m=last.wing_height_loss_m, settlement_differential_m=last.settlement_differential_m,

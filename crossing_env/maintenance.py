@@ -112,7 +112,6 @@ from sim_core.layout import LAYOUT
 from sim_core.scenario import REFERENCE_PAD_STIFFNESS
 from sim_core.serialize import from_data
 from sim_core.validate import ParameterError, require_in_range, require_int
-from sim_core.vehicle import WheelParameters
 
 from .costs import CostModel
 from ._args import cache_arg, render_mode_arg
@@ -441,14 +440,11 @@ class CrossingMaintenanceEnv(gym.Env):
         return cost, updates, invalid, change
 
     def _impact_of(self, ev) -> tuple[float, float]:
-        """(impact ratio, impact load [N]) of an update: the traffic-weighted means over the valid samples (all
-        samples when none is valid — the step is then flagged invalid)."""
-        w = np.asarray(ev.weights, float)
-        if w.sum() <= 0:
-            w = np.array([s.axles_per_mgt for s in ev.samples], float)
-        static = np.array([WheelParameters(axle_load=s.traffic_class.axle_load).static_load for s in ev.samples])
-        ratio = float(np.dot(w, ev.impact / static) / w.sum())
-        load = float(np.dot(w, ev.impact) / w.sum())
+        """(impact ratio, impact load [N]) of an update: :meth:`~sim_core.damage.loop.UpdateEvaluation.impact_ratio`
+        and ``impact_load``, the traffic-weighted means over the valid samples (over all samples when none is
+        valid — the step is then flagged invalid)."""
+        every = float(np.asarray(ev.weights).sum()) <= 0.0
+        ratio, load = ev.impact_ratio(all_samples=every), ev.impact_load(all_samples=every)
         if not (math.isfinite(ratio) and math.isfinite(load)):
             raise FloatingPointError("CrossingMaintenance: a non-finite impact load left the damage loop")
         return ratio, load

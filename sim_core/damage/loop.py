@@ -56,7 +56,7 @@ from .laws import SettlementLaw, mixed_settlement_increment
 from .recorder import GRID_LABELS
 from .traffic import PassageSample, TrafficMix, default_traffic, sample_passages
 
-__all__ = ["sleeper_peaks", "DAMAGE_STRETCH", "DamageConfig", "DamageState", "EVOLUTION_COLUMNS", "PassageOutcome", "UpdateEvaluation",
+__all__ = ["sleeper_peaks", "static_wheel_loads", "DAMAGE_STRETCH", "DamageConfig", "DamageState", "EVOLUTION_COLUMNS", "PassageOutcome", "UpdateEvaluation",
            "advance", "default_settlement", "evaluate", "init_damage", "simulate_passage", "step", "surface_of"]  # fmt: skip
 
 #: The rails whose surfaces evolve, by name → their :class:`~sim_core.geometry.RailLabel` (the recorder's grid
@@ -65,7 +65,7 @@ RAILS = {name: int(RailLabel[name.upper()]) for name in GRID_LABELS}
 
 #: Columns of ``evolution.csv`` (one row per update; lengths m, forces N, pressures Pa).
 EVOLUTION_COLUMNS = (
-    "update", "mgt", "step_mgt", "impact_load_N", "impact_load_max_N", "reference_impact_load_N",
+    "update", "mgt", "step_mgt", "impact_load_N", "impact_load_max_N", "impact_ratio", "reference_impact_load_N",
     "reference_wing_peak_N", "nose_height_loss_m", "nose_loss_position_m", "wing_height_loss_m",
     "wing_loss_position_m", "nose_wear_m", "nose_plastic_m", "wing_wear_m", "wing_plastic_m", "settlement_max_m",
     "settlement_differential_m", "max_change_m", "fi_surf_max", "max_pressure_Pa", "passages", "invalid_passages",
@@ -306,6 +306,30 @@ class UpdateEvaluation:
     def __post_init__(self):
         if self.weights is None:
             object.__setattr__(self, "weights", _valid_weights(self.samples, self.valid))
+
+    def _mean(self, values: np.ndarray, all_samples: bool) -> float:
+        w = np.array([s.axles_per_mgt for s in self.samples], float) if all_samples else np.asarray(self.weights)
+        return float(np.dot(w, values) / w.sum()) if w.sum() > 0 else math.nan
+
+    def impact_load(self, *, all_samples: bool = False) -> float:
+        """The traffic-mean nose impact load [N]: the samples' impacts weighted by the axles each stands for
+        (:attr:`weights`: the valid passages only; NaN when none is valid). ``all_samples``: every sample by its
+        ``axles_per_mgt``, valid or not — a number to show for an update that is flagged invalid anyway."""
+        return self._mean(self.impact, all_samples)
+
+    def impact_ratio(self, *, all_samples: bool = False) -> float:
+        """The traffic-mean dynamic factor [-]: each sample's nose impact over its own class's static wheel load
+        (:func:`static_wheel_loads`), weighted as :meth:`impact_load` (NaN when no passage is valid, unless
+        ``all_samples``). The one definition of the impact ratio that the maintenance env and the lifecycle
+        objective score (``crossing_env.costs.CostModel``): a heavy class's impact counts against its own static
+        load, not against the traffic's mean load."""
+        return self._mean(self.impact / static_wheel_loads(self.samples), all_samples)
+
+
+def static_wheel_loads(samples) -> np.ndarray:
+    """The static wheel load [N] of each sample's traffic class: ``WheelParameters(axle_load).static_load``, the
+    vehicle :meth:`DamageConfig.scenario` simulates the class with."""
+    return np.array([WheelParameters(axle_load=s.traffic_class.axle_load).static_load for s in samples], float)
 
 
 @dataclass(frozen=True, eq=False)
@@ -560,8 +584,7 @@ def _loss(config: DamageConfig, state: DamageState, rail: str) -> tuple[float, f
 def record(config: DamageConfig, state: DamageState, ev: UpdateEvaluation, dmgt: float, wall: float,
            change: float = 0.0) -> dict:
     """The row of ``evolution.csv`` for ``state`` and its evaluation (:data:`EVOLUTION_COLUMNS`)."""
-    w = np.asarray(ev.weights)
-    valid_impact = ev.impact[w > 0.0]
+    valid_impact = ev.impact[np.asarray(ev.weights) > 0.0]
     nose, nose_x = _loss(config, state, "nose")
     wing, wing_x = _loss(config, state, "wing")
     lo, hi = config.settlement_window_m
@@ -569,8 +592,8 @@ def record(config: DamageConfig, state: DamageState, ev: UpdateEvaluation, dmgt:
     st = state.settlement[inside]
     row = {
         "update": state.update, "mgt": state.mgt, "step_mgt": dmgt,
-        "impact_load_N": float(np.dot(w, ev.impact) / w.sum()) if w.sum() > 0 else math.nan,
-        "impact_load_max_N": float(valid_impact.max()) if valid_impact.size else math.nan,
+        "impact_load_N": ev.impact_load(), "impact_load_max_N": float(valid_impact.max()) if valid_impact.size else math.nan,
+        "impact_ratio": ev.impact_ratio(),
         "reference_impact_load_N": ev.reference_impact, "reference_wing_peak_N": ev.reference_wing_peak,
         "nose_height_loss_m": nose, "nose_loss_position_m": nose_x, "wing_height_loss_m": wing,
         "wing_loss_position_m": wing_x,

@@ -284,6 +284,10 @@ def _resume(config: DamageConfig, folder: Path):
             done = bool(z["done"])
     except (OSError, KeyError, ValueError) as exc:
         raise ParameterError(f"--resume: {ck} is damaged ({exc})") from None
+    missing = [c for c in EVOLUTION_COLUMNS if rows and c not in rows[0]]
+    if missing:
+        raise ParameterError(f"--resume: {ck} was written by an older crossing-sim whose rows lack {missing}; start "
+                             f"the run again with --overwrite")  # fmt: skip
     history, settle = _read_history(folder, len(rows))
     return state, rows, history, settle, done
 

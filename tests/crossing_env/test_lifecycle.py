@@ -23,7 +23,7 @@ from crossing_env import (
     evaluate_lifecycle,
 )
 from crossing_env.costs import CostModel
-from crossing_env.lifecycle import score_rows, static_wheel_load
+from crossing_env.lifecycle import score_rows
 from sim_core.damage.loop import EVOLUTION_COLUMNS
 from sim_core.validate import ParameterError
 
@@ -72,8 +72,22 @@ def test_terms_sum_to_the_objective_and_follow_the_cost_model(nominal, raised):
         assert r.restoration_cost == pytest.approx((weld + tamp) / r.mgt / 1e3, rel=1e-12)
         assert r.nose_height_loss_m > 0.0 and r.wing_height_loss_m > 0.0 and r.settlement_differential_m > 0.0
         assert r.impact_ratio_first == r.rows[0].impact_ratio and r.impact_ratio_final == r.rows[-1].impact_ratio
-        assert r.static_load == pytest.approx(0.7 * 15e3 * 9.81 / 2 + 0.3 * 22.5e3 * 9.81 / 2, rel=1e-3)
     assert nominal.manufacturability_penalty == 0.0 and nominal.violation == 0.0
+
+
+def test_the_impact_ratio_is_the_damage_loops_one_definition(nominal):
+    """The first row's ratio is :meth:`UpdateEvaluation.impact_ratio` of the loop's evaluation of the crossing
+    as built (each passage over its own class's static load) — the number the maintenance env observes."""
+    from sim_core.damage import loop
+    from sim_core.damage.run import influence_of
+    from sim_core.simulator import Simulator
+
+    cfg = TINY.damage_config(Design())
+    sim = Simulator()
+    state = loop.init_damage(cfg, influence_of(cfg, sim).sleeper_x)
+    ev = loop.evaluate(cfg, state, sim, influence_of(cfg, sim))
+    assert nominal.rows[0].impact_ratio == pytest.approx(ev.impact_ratio(), rel=1e-12)
+    assert 1.0 < ev.impact_ratio() < 3.0
 
 
 def test_a_raised_wing_rail_scores_differently(nominal, raised):
@@ -93,9 +107,9 @@ def test_strict_json_round_trip(nominal):
     assert LifecycleSettings.from_json(TINY.to_json()) == TINY
 
 
-def _row(update, mgt, step, impact, invalid, passages=2, loss=1e-4):
+def _row(update, mgt, step, ratio, invalid, passages=2, loss=1e-4):
     r = {c: 0.0 for c in EVOLUTION_COLUMNS}
-    r.update(update=update, mgt=mgt, step_mgt=step, impact_load_N=impact, nose_height_loss_m=loss,
+    r.update(update=update, mgt=mgt, step_mgt=step, impact_ratio=ratio, impact_load_N=ratio * 98.1e3, nose_height_loss_m=loss,
              wing_height_loss_m=2 * loss, settlement_differential_m=3 * loss, passages=passages,
              invalid_passages=invalid)  # fmt: skip
     return r
@@ -106,8 +120,7 @@ def test_invalid_passages_are_flagged_penalised_and_stay_strict_json():
     LifecycleSettings.validity × the invalid share; one without any valid passage (no impact: NaN in the row)
     is charged at the cost model's impact-ratio limit, and its ratio is None in the JSON."""
     lc = LifecycleSettings(mgt=2.0, samples=2)
-    static = static_wheel_load()
-    rows = [_row(0, 0.0, 1.0, 1.5 * static, 0), _row(1, 1.0, 1.0, math.nan, 2), _row(2, 2.0, 0.0, 1.4 * static, 1)]
+    rows = [_row(0, 0.0, 1.0, 1.5, 0), _row(1, 1.0, 1.0, math.nan, 2), _row(2, 2.0, 0.0, 1.4, 1)]
     r = score_rows(Design(), lc, rows)
     assert r.valid is False and r.feasible is False and r.invalid_passages == 3 and r.passages == 6
     assert r.validity_penalty == pytest.approx(10.0 * 3 / 6)
@@ -119,15 +132,13 @@ def test_invalid_passages_are_flagged_penalised_and_stay_strict_json():
     assert r.impact_ratio_mean == pytest.approx(1.5) and r.impact_ratio_final == pytest.approx(1.4)
     data = json.loads(r.to_json(), parse_constant=lambda c: pytest.fail(c))
     assert data["rows"][1]["impact_ratio"] is None and data["valid"] is False
-    valid = score_rows(Design(), lc, [_row(0, 0.0, 2.0, 1.5 * static, 0), _row(1, 2.0, 0.0, 1.5 * static, 0)])
+    valid = score_rows(Design(), lc, [_row(0, 0.0, 2.0, 1.5, 0), _row(1, 2.0, 0.0, 1.5, 0)])
     assert valid.valid is True and valid.validity_penalty == 0.0 and valid.objective < r.objective
 
 
 def test_a_failed_end_state_costs_a_renewal():
     lc = LifecycleSettings(mgt=2.0, samples=2, costs=CostModel(height_loss_limit_m=1e-4))
-    static = static_wheel_load()
-    r = score_rows(Design(), lc, [_row(0, 0.0, 2.0, 1.5 * static, 0, loss=0.0),
-                                  _row(1, 2.0, 0.0, 1.5 * static, 0, loss=1e-4)])  # fmt: skip
+    r = score_rows(Design(), lc, [_row(0, 0.0, 2.0, 1.5, 0, loss=0.0), _row(1, 2.0, 0.0, 1.5, 0, loss=1e-4)])
     assert r.failures == ("nose height loss 0.10 mm >= 0.10 mm", "wing-rail height loss 0.20 mm >= 0.10 mm")
     assert r.restoration_cost == pytest.approx(lc.costs.failure_cost() / 2.0 / 1e3)
 

@@ -235,6 +235,14 @@ def test_resume_refuses_a_folder_without_a_run_and_mends_a_torn_last_write(tmp_p
     (run / "evolution.csv").write_text("\n".join(lines[:-1]) + "\n")  # interrupted between the two last writes
     b = run_damage(cfg, out=run, resume=True, figures=False)
     assert (run / "evolution.csv").read_text().splitlines() == lines and len(b.rows) == len(a.rows)
+    with np.load(run / "checkpoint.npz", allow_pickle=False) as z:  # a checkpoint of a version without a column
+        arrays = {k: z[k] for k in z.files}
+    old = [{k: v for k, v in r.items() if k != "impact_ratio"} for r in json.loads(str(arrays["rows_json"]))]
+    arrays["rows_json"] = np.array(json.dumps(old))
+    np.savez(run / "checkpoint.npz", **arrays)
+    with pytest.raises(ParameterError, match=r"older crossing-sim whose rows lack \['impact_ratio'\]; start the run "
+                                             r"again with --overwrite"):  # fmt: skip
+        run_damage(cfg, out=run, resume=True, figures=False)
 
 
 def test_a_settlement_window_that_does_not_fit_the_sleepers_is_refused_before_any_work(tmp_path):
@@ -299,3 +307,28 @@ def test_a_passage_outside_the_validity_envelope_stands_for_nothing():
     row = record(cfg, st, ev, 0.0, 0.0)
     assert row["impact_load_N"] == pytest.approx((2 * 1e5 + 1e5 + 2e5) / 4, rel=1e-12)  # the 900 kN one is out
     assert row["impact_load_max_N"] == 2e5 and row["invalid_passages"] == 1
+
+
+def test_the_impact_ratio_divides_each_passage_by_its_own_classs_static_load():
+    """The one impact-ratio definition (env and lifecycle objective): Σ w_i F_i / P_i / Σ w_i, P_i = m_i g / 2 of
+    the sample's class; here the ratio of the traffic means would differ by 4 % (a bug would show)."""
+    cfg = DamageConfig(settlement=None, samples=4, traffic=TrafficMix((TrafficClass("light", share=3.0, axle_load_t=15.0),
+                                                                       TrafficClass("heavy", share=1.0, axle_load_t=25.0))))  # fmt: skip
+    samples = sample_passages(cfg.traffic, 4, 0, 0)
+    st = init_damage(cfg, np.zeros(0))
+    impact = np.array([1.2e5 if s.traffic_class.name == "light" else 2.6e5 for s in samples])
+    valid = np.array([True, True, True, True])
+    ev = dataclasses.replace(_evaluation(cfg, st), samples=tuple(samples), valid=valid, impact=impact, weights=None)
+    w = np.array([s.axles_per_mgt for s in samples])
+    p = np.array([s.traffic_class.axle_load_t * 1e3 * 9.81 / 2 for s in samples])
+    expected = float(np.sum(w * impact / p) / w.sum())
+    assert ev.impact_ratio() == pytest.approx(expected, rel=1e-12)
+    ratio_of_means = ev.impact_load() / float(np.sum(w * p) / w.sum())
+    assert abs(ratio_of_means / expected - 1.0) > 0.02  # the two definitions are told apart by this test
+    from sim_core.damage.loop import record
+
+    row = record(cfg, st, ev, 0.0, 0.0)
+    assert row["impact_ratio"] == pytest.approx(expected, rel=1e-12)
+    none = dataclasses.replace(ev, valid=np.zeros(4, bool), weights=None)
+    assert math.isnan(none.impact_ratio()) and math.isnan(record(cfg, st, none, 0.0, 0.0)["impact_ratio"])
+    assert none.impact_ratio(all_samples=True) == pytest.approx(expected, rel=1e-12)
