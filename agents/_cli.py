@@ -146,7 +146,8 @@ def parse_arguments(parser: argparse.ArgumentParser, argv, cls=None, inverse: Ma
     ``cls`` are the defaults — required flags become optional — and the flags given override them. ``inverse``
     maps a config field to the ``store_true`` flag that negates it (``{"plots": "no_plots"}``), ``convert`` a
     field to the function turning its saved value into the flag's (``{"seeds": ",".join}``). Saved fields with
-    no flag are set on the namespace as they are. Errors raise :class:`ParameterError`."""
+    no flag are set on the namespace as they are; ``args.saved_fields`` holds every saved field as it was read
+    (a config that derives a field from another can tell a flag's override). Errors raise :class:`ParameterError`."""
     dests = {a.dest for a in parser._actions}
     pre = argparse.ArgumentParser(add_help=False)
     for flag in ("config", "resume"):
@@ -181,6 +182,7 @@ def parse_arguments(parser: argparse.ArgumentParser, argv, cls=None, inverse: Ma
     args = parser.parse_args(argv)
     for name, value in extra.items():
         setattr(args, name, value)
+    args.saved_fields = dict(saved)
     if known.resume is not None and getattr(args, "out", known.resume) != str(known.resume):
         raise ParameterError(f"--resume {known.resume} continues the run in that folder; --out {args.out} differs")
     return args

@@ -21,6 +21,11 @@ MGT and criteria, the MGT reached, the count of each action, the possession time
 steps, the wall time [s]) and ``DIR/config.json``. An existing non-empty ``DIR`` is refused unless
 ``--overwrite``; Ctrl-C (exit status 130) keeps the finished episodes and ``--resume DIR`` continues to the same
 episodes.csv as an uninterrupted run (more ``--episodes`` extend it). Progress goes to stderr unless ``--quiet``.
+
+A FILE policy is identified by its content too: config.json records ``policy_sha256`` (of the JSON file; of a
+model's model.zip and vecnormalize.pkl), and ``--resume DIR`` refuses a policy file edited or a model re-trained
+since the run started (naming both digests: one episodes.csv never mixes two policies), as does ``--config FILE``
+(restore the file, or remove ``policy_sha256`` from FILE to run the policy as it is now).
 """
 
 from __future__ import annotations
@@ -57,7 +62,7 @@ from ._cli import (
     run_main,
     validate_maintenance_fields,
 )
-from .maintenance_policies import POLICIES, Never, Threshold, observation_dict, policy_from_file
+from .maintenance_policies import POLICIES, Never, Threshold, observation_dict, policy_from_file, policy_sha256
 
 ENV_ID = "crossing_env:CrossingMaintenance-v0"
 ACTIONS = ("grind", "weld", "tamp", "pads")
@@ -95,6 +100,10 @@ class MaintainConfig:
     weld_at_mm: float | None = None
     grind_at_mm: float | None = None
     tamp_at_mm: float | None = None
+    #: The content digest of a policy file (:func:`agents.maintenance_policies.policy_sha256`; None for never,
+    #: interval, threshold). Derived: None is filled in with the file's digest; a given one (a saved config.json)
+    #: must still be the file's, else :class:`PolicyChanged` — the file was edited or the model re-trained.
+    policy_sha256: str | None = None
 
     def __post_init__(self):
         require_int("episodes", self.episodes, minimum=1)
@@ -105,6 +114,29 @@ class MaintainConfig:
             if getattr(self, field) is not None and self.policy != policy:
                 raise ParameterError(f"{field} is a parameter of the {policy} policy, not of policy {self.policy!r}")
         policy_of(self)  # the policy's own checks (ranges, at least one parameter, the file)
+        digest = None if self.policy in POLICIES else policy_sha256(self.policy)
+        if self.policy_sha256 is None:
+            object.__setattr__(self, "policy_sha256", digest)
+        elif digest is None:
+            raise ParameterError(f"policy_sha256 is the digest of a policy file, not of policy {self.policy!r} "
+                                 f"(give None)")  # fmt: skip
+        elif self.policy_sha256 != digest:
+            raise PolicyChanged(self.policy, self.policy_sha256, digest)
+
+
+def short_digest(digest) -> str:
+    """A digest as shown in messages: its first 12 hex digits (None: ``None``)."""
+    return repr(digest) if digest is None else f"{digest[:12]}…"
+
+
+class PolicyChanged(ParameterError):
+    """A saved configuration's ``policy_sha256`` is not the policy file's digest any more: the file was edited or
+    the model re-trained since (``policy``, ``saved``, ``now``: the path and both digests)."""
+
+    def __init__(self, policy: str, saved: str, now: str):
+        self.policy, self.saved, self.now = policy, saved, now
+        super().__init__(f"policy_sha256 ({short_digest(saved)} saved, {short_digest(now)} now): the policy file "
+                         f"{policy} changed since the configuration was saved")  # fmt: skip
 
 
 def policy_of(cfg: MaintainConfig):
@@ -210,6 +242,23 @@ RESUME_FREE_FIELDS = ("out", "workers", "episodes")
 OUTPUT_FILES = ("config.json", "episodes.csv")
 
 
+def resume_differences(saved: dict, cfg: MaintainConfig) -> list[str]:
+    """The fields (but :data:`RESUME_FREE_FIELDS`) in which ``cfg`` differs from a saved configuration, each as
+    ``field (saved, now)``; a changed ``policy_sha256`` of the same policy file says that the file changed (a
+    saved config.json without the field, from before digests were recorded, is not compared)."""
+    new = to_data(cfg, tag=False)
+    diff = []
+    for k in new:
+        if k in RESUME_FREE_FIELDS or saved.get(k, new[k]) == new[k]:
+            continue
+        if k == "policy_sha256":
+            why = " — the policy file changed since the run started" if saved.get("policy") == new["policy"] else ""
+            diff.append(f"policy_sha256 ({short_digest(saved[k])} saved, {short_digest(new[k])} now){why}")
+        else:
+            diff.append(f"{k} ({saved.get(k)!r} saved, {new[k]!r} now)")
+    return diff
+
+
 def summarize(rows: Sequence[dict]) -> dict:
     """Mean and sample standard deviation of the lifecycle cost [k€], the failures and the action counts."""
     cost = np.array([float(r["lifecycle_cost_keur"]) for r in rows])
@@ -232,9 +281,7 @@ def run(cfg: MaintainConfig, *, overwrite: bool = False, resume: bool = False, q
     done: list[dict] = []
     if resume:
         saved = read_saved_config(Path(cfg.out) / "config.json", MaintainConfig, "--resume")
-        new = to_data(cfg, tag=False)
-        diff = [f"{k} ({saved.get(k)!r} saved, {new[k]!r} now)" for k in new
-                if k not in RESUME_FREE_FIELDS and saved.get(k, new[k]) != new[k]]  # fmt: skip
+        diff = resume_differences(saved, cfg)
         if diff:
             raise ParameterError(f"--resume {cfg.out}: the configuration differs from the saved one in {'; '.join(diff)}")
         path = Path(cfg.out) / "episodes.csv"
@@ -311,7 +358,7 @@ def policy_label(p) -> str:
 
 def config_for(policy, base: MaintainConfig, out: str, **changes) -> MaintainConfig:
     """A :class:`MaintainConfig` running ``policy`` (a Never/Interval/Threshold or a model path) with the env
-    settings of ``base``."""
+    settings of ``base``; its ``policy_sha256`` is the policy's own, as it is now (never ``base``'s)."""
     import dataclasses
 
     fields = {c: None for c in POLICY_FIELDS}
@@ -323,7 +370,7 @@ def config_for(policy, base: MaintainConfig, out: str, **changes) -> MaintainCon
         for c, (p, f) in POLICY_FIELDS.items():
             if p == name:
                 fields[c] = d[f]
-    return dataclasses.replace(base, policy=name, out=str(out), **fields, **changes)
+    return dataclasses.replace(base, policy=name, out=str(out), **{"policy_sha256": None, **fields, **changes})
 
 
 def best_of(results: Sequence[tuple], key: str = "cost_mean_keur"):
@@ -359,13 +406,31 @@ def build_parser(prog: str = "python -m agents.maintain") -> argparse.ArgumentPa
     return ap
 
 
+def _config(args: argparse.Namespace) -> MaintainConfig:
+    """The config of the parsed flags. A saved ``policy_sha256`` (``--config FILE``, ``--resume DIR``) is the
+    saved policy's: with another ``--policy`` the new one's digest is taken; when the saved policy file changed
+    since, the run is refused saying what to do (the saved configuration is not the policy as it is now)."""
+    saved = getattr(args, "saved_fields", {})
+    values = {"policy_sha256": None} if saved.get("policy") != args.policy else {}
+    try:
+        return config_from_args(MaintainConfig, args, **values)
+    except PolicyChanged as exc:
+        digests = f"policy_sha256 {short_digest(exc.saved)} saved, {short_digest(exc.now)} now"
+        if getattr(args, "resume", None) is not None:
+            raise ParameterError(f"--resume {args.resume}: the policy file {exc.policy} changed since the run started "
+                                 f"({digests}); its episodes.csv holds episodes of the policy as it was: restore the "
+                                 f"file to continue, or run the changed policy in a new --out folder") from None
+        raise ParameterError(f"--config {args.config}: the policy file {exc.policy} changed since that configuration "
+                             f"was saved ({digests}); restore the file to re-run it, or remove policy_sha256 from "
+                             f"{args.config} to run the policy as it is now") from None  # fmt: skip
+
+
 def main(argv=None, prog: str = "python -m agents.maintain") -> int:
     def report(cfg, s):
         return (f"{cfg.policy}: lifecycle cost {s['cost_mean_keur']:.1f} ± {s['cost_std_keur']:.1f} k€ over "
                 f"{s['episodes']} episodes, {s['failures']} failed; files in {cfg.out}")  # fmt: skip
 
-    return run_main("agents.maintain", build_parser(prog), argv, lambda a: config_from_args(MaintainConfig, a), run,
-                    report, config_cls=MaintainConfig,
+    return run_main("agents.maintain", build_parser(prog), argv, _config, run, report, config_cls=MaintainConfig,
                     options=lambda a: {"overwrite": a.overwrite, "resume": a.resume is not None,
                                        "quiet": a.quiet})  # fmt: skip
 

@@ -20,12 +20,14 @@ tamp 0/1; pads 0 (these policies keep the pads).
 
 :func:`policy_from_file` reads a JSON file naming one of the first three with its parameters
 (``{"policy": "threshold", "weld_at_mm": 4.0, "grind_at_mm": 2.0, "tamp_at_mm": 6.0}``; :meth:`to_dict` writes it)
-or a model folder / ``model.zip``.
+or a model folder / ``model.zip``; :func:`policy_sha256` is the content digest that identifies such a file (a run
+records it, so that a policy file edited or a model re-trained since is not taken for the same policy).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import pickle
 from dataclasses import dataclass
@@ -36,7 +38,8 @@ import numpy as np
 
 from sim_core.validate import ParameterError, require_in_range
 
-__all__ = ["Interval", "ModelPolicy", "Never", "POLICIES", "Threshold", "observation_dict", "policy_from_file"]
+__all__ = ["Interval", "ModelPolicy", "Never", "POLICIES", "Threshold", "observation_dict", "policy_from_file",
+           "policy_sha256"]
 
 #: Tolerance [MGT] of an interval: the observation holds MGT/100 in float32 (≈ 2e-4 MGT resolution at 2000 MGT).
 MGT_TOLERANCE = 1e-3
@@ -257,3 +260,27 @@ def policy_from_file(path: str | Path):
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ParameterError(f"policy {path}: cannot read a policy JSON file ({exc})") from None
     return policy_from_dict(data, f"policy {path}")
+
+
+def policy_sha256(path: str | Path) -> str:
+    """The content digest (sha256, hex) of a policy file: of a JSON policy file's bytes; of a trained model (a
+    folder or its ``model.zip``): of ``model.zip`` and, when present, the ``vecnormalize.pkl`` beside it (what
+    :class:`ModelPolicy` loads). Another digest: another policy (the file was edited, the model re-trained)."""
+    p = Path(path)
+    if p.is_dir() or p.suffix == ".zip":
+        model = p / "model.zip" if p.is_dir() else p
+        files = [model] + [f for f in (model.with_name("vecnormalize.pkl"),) if f.is_file()]
+    else:
+        files = [p]
+    h = hashlib.sha256()
+    try:
+        if len(files) == 1 and files[0] is p:
+            h.update(p.read_bytes())
+        else:
+            for f in files:  # each file's name and length first: the model alone and model + stats differ
+                data = f.read_bytes()
+                h.update(f"{f.name}\0{len(data)}\0".encode())
+                h.update(data)
+    except OSError as exc:
+        raise ParameterError(f"policy {path}: cannot read the policy file ({exc})") from None
+    return h.hexdigest()

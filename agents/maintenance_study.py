@@ -15,7 +15,8 @@ What it does (:func:`run`, :class:`BaselinesConfig`):
 
 Every sub-run has its own folder under ``out/runs/`` (``tune/<label>``, ``train/<algo>-seed<k>``,
 ``eval/<policy>``) and is skipped when it is complete with the same configuration (an incomplete one with the same
-configuration resumes, one with another configuration is redone); ``workers`` processes run them, longest first
+configuration resumes, one with another configuration is redone; an evaluation's configuration includes the
+model's digest ``policy_sha256``, so that the evaluation of a model re-trained since is redone, never reused); ``workers`` processes run them, longest first
 (training runs and tuning in parallel, each evaluation once what it needs is done). Progress goes to stderr.
 """
 
@@ -141,7 +142,9 @@ def _same(saved: dict, cfg, free: Sequence[str]) -> bool:
 
 
 def _maintain_state(mcfg: MaintainConfig) -> str:
-    """'done', 'resume' or 'new' for a maintain sub-run (module docstring)."""
+    """'done', 'resume' or 'new' for a maintain sub-run (module docstring): another configuration — also the same
+    policy file with other content (``policy_sha256``; a saved config.json without it counts as another) — is
+    'new'."""
     folder = Path(mcfg.out)
     try:
         saved = read_saved_config(folder / "config.json", MaintainConfig)

@@ -168,6 +168,102 @@ def test_maintain_same_seed_same_episodes_and_resume(two_episodes, tmp_path):
     assert code == 2 and "already holds results" in err and "--overwrite" in err
 
 
+# ------------------------------------------------------------- a FILE policy is identified by its content too
+def test_resume_and_config_refuse_a_policy_file_changed_since(tmp_path):
+    import hashlib
+
+    from agents._cli import parse_arguments
+
+    f = tmp_path / "policy.json"
+    f.write_text(json.dumps({"policy": "threshold", "weld_at_mm": 1.5, "grind_at_mm": 0.5, "tamp_at_mm": 1.0}))
+    code, err, out = _maintain(tmp_path, "run", "--policy", str(f), "--episodes", "1", "--seed", "7", *TINY)
+    assert code == 0, err
+    digest = hashlib.sha256(f.read_bytes()).hexdigest()
+    assert json.loads((out / "config.json").read_text())["policy_sha256"] == digest
+    code, err, _ = _maintain(tmp_path, "run", "--resume", str(out), "--episodes", "2")  # unchanged: continues
+    assert code == 0, err
+    assert [r["seed"] for r in _rows(out / "episodes.csv")] == ["7", "8"]
+    f.write_text(json.dumps({"policy": "threshold", "weld_at_mm": 3.0}))  # edited: another policy
+    now = hashlib.sha256(f.read_bytes()).hexdigest()
+    code, err, _ = _maintain(tmp_path, "run", "--resume", str(out), "--episodes", "3")
+    assert code == 2
+    assert (f"--resume {out}: the policy file {f} changed since the run started (policy_sha256 {digest[:12]}… saved, "
+            f"{now[:12]}… now)") in err and "restore the file to continue" in err  # fmt: skip
+    assert len(_rows(out / "episodes.csv")) == 2  # nothing of the other policy mixed in
+    code, err, again = _maintain(tmp_path, "again", "--config", str(out / "config.json"))
+    assert code == 2 and not again.exists()
+    assert f"--config {out / 'config.json'}: the policy file {f} changed since that configuration was saved" in err
+    assert f"remove policy_sha256 from {out / 'config.json'}" in err
+    # the way on it names: a saved config.json without the digest (or from before digests) runs the file as it is now
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({k: v for k, v in json.loads((out / "config.json").read_text()).items()
+                               if k != "policy_sha256"}))  # fmt: skip
+    args = parse_arguments(maintain.build_parser(), ["--config", str(old), "--out", str(tmp_path / "x")],
+                           maintain.MaintainConfig)  # fmt: skip
+    assert maintain._config(args).policy_sha256 == now
+    # another --policy beside --config: that policy's digest, not the saved one's
+    args = parse_arguments(maintain.build_parser(), ["--config", str(out / "config.json"), "--policy", "never",
+                                                     "--out", str(tmp_path / "x")], maintain.MaintainConfig)  # fmt: skip
+    assert maintain._config(args).policy_sha256 is None
+    # through the API: a fresh config of the edited file names the changed field in the resume check
+    cfg = maintain.MaintainConfig(**{**json.loads((out / "config.json").read_text()), "policy_sha256": None})
+    with pytest.raises(ParameterError, match=rf"policy_sha256 \({digest[:12]}… saved, {now[:12]}… now\) — the "
+                                             r"policy file changed since the run started"):  # fmt: skip
+        maintain.run(cfg, resume=True, quiet=True)
+    with pytest.raises(maintain.PolicyChanged, match=rf"policy_sha256 \({digest[:12]}… saved"):
+        maintain.MaintainConfig(policy=str(f), policy_sha256=digest)
+
+
+def test_policy_digest_follows_the_policy_not_the_base_config(tmp_path):
+    from agents.maintenance_policies import policy_sha256
+
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps({"policy": "never"}))
+    base = maintain.MaintainConfig(policy=str(f), **{"step_mgt": 10.0, "horizon_mgt": 20.0})
+    assert base.policy_sha256 == policy_sha256(f) and len(base.policy_sha256) == 64
+    assert maintain.config_for(Threshold(weld_at_mm=2.0), base, "o").policy_sha256 is None  # not base's digest
+    assert maintain.MaintainConfig().policy_sha256 is None
+    with pytest.raises(ParameterError, match="policy_sha256 is the digest of a policy file, not of policy 'never'"):
+        maintain.MaintainConfig(policy_sha256=base.policy_sha256)
+
+
+def _fake_model(folder: Path, model: bytes, stats: bytes | None) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "model.zip").write_bytes(model)
+    if stats is not None:
+        (folder / "vecnormalize.pkl").write_bytes(stats)
+    return folder
+
+
+def test_study_redoes_the_evaluation_of_a_model_trained_again(tmp_path):
+    """The study's state check only hashes the model's files: fake model folders suffice."""
+    from agents.maintenance_study import _maintain_state
+    from sim_core.serialize import dumps
+
+    base = maintain.MaintainConfig(episodes=1, seed=1000, out="")
+    model = _fake_model(tmp_path / "train" / "a2c-seed0", b"model one", b"stats one")
+    ev = tmp_path / "eval" / "a2c-seed0"
+
+    def evaluated():  # an evaluation of the model as it is now, complete
+        cfg = maintain.config_for(model, base, ev)
+        ev.mkdir(parents=True, exist_ok=True)
+        (ev / "config.json").write_text(dumps(cfg, tag=False, indent=2))
+        (ev / "episodes.csv").write_text("episode,seed\n0,1000\n")
+        return cfg
+
+    evaluated()
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "done"  # the same model: reused
+    (model / "model.zip").write_bytes(b"model two")  # trained again
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    evaluated()
+    (model / "vecnormalize.pkl").write_bytes(b"stats two")  # the normalisation statistics count too
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    saved = json.loads(dumps(evaluated(), tag=False))
+    del saved["policy_sha256"]  # an evaluation from before digests were recorded: not known to be this model's
+    (ev / "config.json").write_text(json.dumps(saved))
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+
+
 @pytest.mark.parametrize("args, message", [
     (["--policy", "never", "--episodes", "0"], "--episodes must be >= 1"),
     (["--policy", "threshold", "--weld-at-mm", "60", "--episodes", "1"], "--weld-at-mm must lie in [0.01, 50] mm, got 60 mm"),
