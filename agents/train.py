@@ -16,7 +16,9 @@ The model folder runs with ``python -m agents.maintain --policy DIR``.
 Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation statistics, needed to run the
 policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
 ``DIR/best_design.json`` (the best design any env met during training, with its reward), ``DIR/summary.json``,
-``DIR/checkpoints/`` and ``DIR/eval/`` when those callbacks are on, and ``DIR/config.json``. An existing
+``DIR/checkpoints/`` and ``DIR/eval/`` when those callbacks are on, and ``DIR/config.json``. Ctrl-C (exit
+status 130) says what was kept: the model as it was in ``DIR/interrupted/`` (model.zip, vecnormalize.pkl; no
+``DIR/model.zip`` nor ``summary.json``, which mean a complete run), the latest checkpoint, the logs. An existing
 non-empty ``DIR`` is refused unless ``--overwrite``; ``--config FILE`` re-runs a saved ``config.json`` (flags
 given beside it override its values). The one-shot env
 (``horizon=1``) makes every timestep one design evaluation, so ``--total-timesteps`` is the simulation budget.
@@ -37,6 +39,7 @@ from sim_core.validate import ParameterError, require_choice, require_int
 
 from ._cli import (
     MAINTENANCE_FIELDS,
+    RunInterrupted,
     add_maintenance_arguments,
     add_output_arguments,
     add_simulation_arguments,
@@ -150,7 +153,10 @@ def _hyperparameters(cfg: TrainConfig, n_envs: int) -> dict:
 
 #: What a run writes in its folder (removed first by ``--overwrite``, so no earlier episode log is mixed in).
 OUTPUT_FILES = ("config.json", "model.zip", "vecnormalize.pkl", "best_design.json", "summary.json", "logs",
-                "checkpoints", "eval")  # fmt: skip
+                "checkpoints", "eval", "interrupted")  # fmt: skip
+#: Where an interrupted run saves its model as it was (a model folder of its own: model.zip + vecnormalize.pkl,
+#: runnable as it is; the run folder's own model.zip and summary.json mean a complete run and are not written).
+INTERRUPTED = "interrupted"
 
 
 def run(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
@@ -182,16 +188,53 @@ def _eval_callback(cfg: TrainConfig, out: Path, venv, eval_venv):
                         log_path=str(out / "eval"), best_model_save_path=str(out / "eval"), deterministic=True)
 
 
+def _latest_checkpoint(folder: Path) -> Path | None:
+    """The checkpoint of the most timesteps in ``folder`` (CheckpointCallback's ``<algo>_<n>_steps.zip``)."""
+    import re
+
+    found = [(int(m.group(1)), f) for f in folder.glob("*_steps.zip") if (m := re.search(r"_(\d+)_steps\.zip$", f.name))]
+    return max(found)[1] if found else None
+
+
+def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
+    """Save the partly trained model in ``out/interrupted/`` and say what the interrupted run kept and how to go
+    on (the message of :class:`RunInterrupted`, exit status 130)."""
+    kept = []
+    try:
+        (out / INTERRUPTED).mkdir(exist_ok=True)
+        model.save(out / INTERRUPTED / "model.zip")
+        venv.save(str(out / INTERRUPTED / "vecnormalize.pkl"))
+        kept.append(f"the model as it was in {out / INTERRUPTED} (model.zip, vecnormalize.pkl)")
+    except Exception as exc:  # noqa: BLE001 - say so and keep the rest
+        kept.append(f"no partial model ({type(exc).__name__}: {exc})")
+    ckpt = _latest_checkpoint(out / "checkpoints") if cfg.checkpoint_freq else None
+    if ckpt is not None:
+        kept.append(f"the latest checkpoint {ckpt}")
+    if (out / "eval" / "best_model.zip").is_file():
+        kept.append(f"the best evaluated model {out / 'eval' / 'best_model.zip'}")
+    if (out / "best_design.json").is_file():
+        kept.append(f"the best design tried {out / 'best_design.json'}")
+    kept.append(f"the logs in {out / 'logs'}")
+    return RunInterrupted(f"training stopped at timestep {int(model.num_timesteps)} of {cfg.total_timesteps}, no "
+                          f"model.zip nor summary.json (they mean a complete run); kept: {'; '.join(kept)}. Train "
+                          f"again with: python -m agents.train --config {out / 'config.json'} --overwrite (or "
+                          f"--out NEW)")  # fmt: skip
+
+
 def _learn_and_save(model, venv, callbacks: list, cfg: TrainConfig, out: Path) -> float:
     """Train, save the model and the normalisation statistics, and return the wall time in s. The logger's
     files (``progress.csv``, TensorBoard events) and every environment are closed whatever happens, so that an
-    interrupted or failed run leaves no open file behind."""
+    interrupted or failed run leaves no open file behind. Ctrl-C raises :class:`RunInterrupted` saying what was
+    kept, the partly trained model saved in ``out/interrupted/`` (:func:`_interrupted`)."""
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
     try:
         t0 = time.perf_counter()
-        model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
-                    progress_bar=cfg.progress_bar)  # fmt: skip
+        try:
+            model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
+                        progress_bar=cfg.progress_bar)  # fmt: skip
+        except KeyboardInterrupt:
+            raise _interrupted(model, venv, cfg, out) from None
         wall = time.perf_counter() - t0
         model.save(out / "model.zip")
         venv.save(str(out / "vecnormalize.pkl"))

@@ -324,6 +324,46 @@ def test_train_maintenance_env(tmp_path, algo):
     env.close()
 
 
+def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_path, monkeypatch):
+    import io
+    from contextlib import redirect_stderr
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents import train
+
+    class CtrlCAt(BaseCallback):  # Ctrl-C during timestep 3 of 4 (after that step's checkpoint)
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 3:
+                raise KeyboardInterrupt
+            return True
+
+    learn = train._learn_and_save
+    monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
+                        learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
+    out, err = tmp_path / "run", io.StringIO()
+    with warnings.catch_warnings(record=True) as rec, redirect_stderr(err):
+        warnings.simplefilter("always")
+        code = train.main(["--env", "maintenance", "--algo", "a2c", "--total-timesteps", "4", "--seed", "3", "--out",
+                           str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", "--checkpoint-freq", "1",
+                           *TINY])  # fmt: skip
+        gc.collect()
+    assert code == 130
+    assert [str(w.message) for w in rec if issubclass(w.category, ResourceWarning)] == []  # logger and envs closed
+    msg = err.getvalue()
+    assert msg.startswith("python -m agents.train: interrupted: training stopped at timestep 3 of 4, no model.zip nor summary.json")
+    assert f"the model as it was in {out / 'interrupted'} (model.zip, vecnormalize.pkl)" in msg
+    assert f"the latest checkpoint {out / 'checkpoints' / 'a2c_3_steps.zip'}" in msg
+    assert f"the logs in {out / 'logs'}" in msg and f"--config {out / 'config.json'} --overwrite" in msg
+    for f in ("interrupted/model.zip", "interrupted/vecnormalize.pkl", "checkpoints/a2c_3_steps.zip", "logs/progress.csv",
+              "config.json"):  # fmt: skip
+        assert (out / f).is_file(), f
+    assert not (out / "model.zip").exists() and not (out / "summary.json").exists()  # not taken for a complete run
+    policy = ModelPolicy(str(out / "interrupted"))  # the partial model runs as a policy
+    a = policy.act({f"o{k}": 0.5 for k in range(policy._loaded()[0].observation_space.shape[0])}, {})
+    assert len(a) == 3
+
+
 def test_train_maintenance_refuses_sac_naming_the_choices(tmp_path):
     from agents import train
 
