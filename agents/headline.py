@@ -27,7 +27,9 @@ the mean over seeds and its range, every agent), ``profiles.png`` (the wing-rail
 ``force_traces.png`` (nominal vs best design, reference case, verify fidelity), ``headline.json`` and
 ``config.json``. Same seeds → same numbers (wall times aside). An existing non-empty ``DIR`` is refused unless
 ``--overwrite`` or ``--reuse`` (keep finished agent runs of the same configuration, resume an interrupted
-optimiser run); ``--config FILE`` re-runs a saved ``config.json``. Progress goes to stderr unless ``--quiet``.
+optimiser run; an agent's sub-folder of another configuration or incomplete is run again, saying so on stderr
+with the fields that differ, saved vs now); ``--config FILE`` re-runs a saved ``config.json``. Progress goes to
+stderr unless ``--quiet``.
 """
 
 from __future__ import annotations
@@ -111,15 +113,28 @@ class _Found:
     evaluations: int = 0  # design evaluations actually spent (PPO collects whole rollouts)
 
 
-def _reusable(sub: Path, config, files: tuple[str, ...], ignore: tuple[str, ...] = ()) -> bool:
-    """An earlier run in ``sub`` with the same configuration (apart from ``ignore``) and all its files."""
+def _not_reusable(sub: Path, config, files: tuple[str, ...], ignore: tuple[str, ...] = ()) -> str | None:
+    """Why the earlier run in ``sub`` cannot be kept — no readable config.json, the fields whose saved values
+    differ from ``config``'s (apart from ``ignore``: ``field (saved, now)``), or the files it lacks — or None when
+    it has the same configuration and all its ``files``."""
     try:
         old = json.loads((sub / "config.json").read_text())
     except (OSError, json.JSONDecodeError):
-        return False
+        return "incomplete (no readable config.json)"
+    if not isinstance(old, dict):
+        return "incomplete (no readable config.json)"
     new = to_data(config, tag=False)
-    same = {k: v for k, v in old.items() if k not in ignore} == {k: v for k, v in new.items() if k not in ignore}
-    return same and all((sub / f).exists() for f in files)
+    diff = [f"{k} ({old.get(k)!r} saved, {new.get(k)!r} now)" for k in sorted(set(old) | set(new))
+            if k not in ignore and old.get(k) != new.get(k)]  # fmt: skip
+    if diff:
+        return f"its configuration differs in {'; '.join(diff)}"
+    missing = [f for f in files if not (sub / f).exists()]
+    return f"incomplete (no {', '.join(missing)})" if missing else None
+
+
+def _rerun_notice(quiet: bool, sub: Path, why: str) -> None:
+    """With --reuse: say on stderr which earlier sub-run is run again and why (never silently)."""
+    _say(quiet, f"--reuse: running {sub} again: {why}")
 
 
 def _run_optimiser(cfg: HeadlineConfig, method: str, seed: int, *, overwrite: bool = False,
@@ -132,9 +147,15 @@ def _run_optimiser(cfg: HeadlineConfig, method: str, seed: int, *, overwrite: bo
                         workers=cfg.workers, dask=cfg.dask, plots=True)  # fmt: skip
     p = None
     try:
-        same = not resume_differences(json.loads((sub / "config.json").read_text()), oc)
+        diff = resume_differences(json.loads((sub / "config.json").read_text()), oc)
+        why = f"its configuration differs in {'; '.join(diff)}" if diff else None
     except (OSError, ValueError, AttributeError):
-        same = False
+        diff, why = None, "incomplete (no readable config.json)"
+    same = diff == []
+    if same and not (sub / "history.csv").exists():
+        why = "incomplete (no history.csv)"
+    if cfg.reuse and why is not None and sub.exists():
+        _rerun_notice(quiet, sub, why)
     if cfg.reuse and same and (sub / "history.csv").exists():  # the same history: keep it, or continue it
         done = json.loads((sub / "best.json").read_text()) if (sub / "best.json").exists() else {"complete": False}
         if done.get("complete", True):
@@ -162,7 +183,7 @@ def _monitor_curve(logs: Path) -> np.ndarray:
     return np.minimum.accumulate(np.array([v for _, v in eps])) if eps else np.array([])
 
 
-def _run_rl(cfg: HeadlineConfig, algo: str, seed: int, *, overwrite: bool = False) -> list[_Found]:
+def _run_rl(cfg: HeadlineConfig, algo: str, seed: int, *, overwrite: bool = False, quiet: bool = False) -> list[_Found]:
     from crossing_env import CrossingDesignEnv
 
     from .rl.policy import act, load_policy
@@ -172,9 +193,13 @@ def _run_rl(cfg: HeadlineConfig, algo: str, seed: int, *, overwrite: bool = Fals
     tc = TrainConfig(algo=algo, design="wing_rail", total_timesteps=cfg.budget, seed=seed, out=str(sub),
                      n_envs=min(cfg.workers, 2) if cfg.dask is None else 2, vec="subproc", scenarios="robust",
                      fidelity=cfg.fidelity, stretch=cfg.stretch, n_control=cfg.n_control, progress_bar=False)  # fmt: skip
-    if cfg.reuse and _reusable(sub, tc, ("model.zip", "vecnormalize.pkl", "best_design.json", "summary.json")):
+    why = _not_reusable(sub, tc, ("model.zip", "vecnormalize.pkl", "best_design.json", "summary.json")) \
+        if cfg.reuse else "not --reuse"  # fmt: skip
+    if why is None:
         s = json.loads((sub / "summary.json").read_text())
     else:
+        if cfg.reuse and sub.exists():
+            _rerun_notice(quiet, sub, why)
         s = run(tc, overwrite=overwrite or cfg.reuse)
     env = CrossingDesignEnv(**env_kwargs(tc))
     obs, _ = env.reset(seed=seed)
@@ -246,7 +271,7 @@ def _run(cfg: HeadlineConfig, out: Path, *, overwrite: bool, quiet: bool) -> dic
             if kind == "opt":
                 found.append(_run_optimiser(cfg, agent, sd, overwrite=overwrite, quiet=quiet))
             else:
-                found += _run_rl(cfg, agent, sd, overwrite=overwrite)
+                found += _run_rl(cfg, agent, sd, overwrite=overwrite, quiet=quiet)
         except KeyboardInterrupt as exc:
             raise RunInterrupted(f"during {agent}, seed {sd} ({exc or 'no evaluation kept'}); the {i} finished runs "
                                  f"are kept in {out}: run again with --reuse to keep them and resume the "
@@ -436,7 +461,8 @@ def build_parser(prog: str = "python -m agents.headline") -> argparse.ArgumentPa
                     help="evaluate on a Dask cluster (a local one when no address is given; default: local processes)")
     ap.add_argument("--reuse", action="store_true",
                     help="keep each agent's earlier search in --out when its configuration is unchanged (and resume "
-                         "an interrupted optimiser run)")  # fmt: skip
+                         "an interrupted optimiser run); one of another configuration or incomplete is run again, "
+                         "saying so and why on stderr")  # fmt: skip
     add_output_arguments(ap, quiet=True)
     return ap
 

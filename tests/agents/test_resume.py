@@ -331,6 +331,53 @@ def test_headline_reuse_resumes_an_interrupted_optimiser_run(tmp_path, cheap_opt
     assert _Cheap.calls == 0 and again.search_objective == ref.search_objective
 
 
+def test_headline_reuse_says_which_run_is_run_again_and_why(tmp_path, cheap_optimize, capsys, monkeypatch):
+    from agents import headline, train
+    from sim_core.serialize import dumps
+
+    cfg = headline.HeadlineConfig(out=str(tmp_path / "h"), budget=5, seeds=(0,), methods=("de",), algos=(),
+                                  fidelity="fast", stretch="short", workers=1, reuse=True)  # fmt: skip
+    sub = tmp_path / "h" / "de" / "seed0"
+    headline._run_optimiser(cfg, "de", 0)  # a new run: nothing to say
+    headline._run_optimiser(cfg, "de", 0)  # the same, complete: kept
+    assert "--reuse: running" not in capsys.readouterr().err
+    _Cheap.calls = 0
+    headline._run_optimiser(headline.HeadlineConfig(**{**vars(cfg), "budget": 6}), "de", 0)
+    assert f"[headline] --reuse: running {sub} again: its configuration differs in budget (5 saved, 6 now)" \
+        in capsys.readouterr().err and _Cheap.calls > 0  # fmt: skip
+    (sub / "history.csv").unlink()
+    headline._run_optimiser(headline.HeadlineConfig(**{**vars(cfg), "budget": 6}), "de", 0)
+    assert f"[headline] --reuse: running {sub} again: incomplete (no history.csv)" in capsys.readouterr().err
+    (sub / "history.csv").unlink()
+    headline._run_optimiser(headline.HeadlineConfig(**{**vars(cfg), "budget": 6}), "de", 0, quiet=True)
+    assert "--reuse" not in capsys.readouterr().err  # --quiet: no progress lines at all
+
+    # an RL agent's folder: said before it is trained again (the training itself stubbed out)
+    class Stop(Exception):
+        pass
+
+    def stop(tc, **kw):
+        raise Stop
+
+    monkeypatch.setattr(train, "run", stop)
+    rl = headline.HeadlineConfig(**{**vars(cfg), "methods": (), "algos": ("ppo",), "budget": 4})
+    folder = tmp_path / "h" / "ppo" / "seed0"
+    folder.mkdir(parents=True)
+    tc = train.TrainConfig(algo="ppo", design="wing_rail", total_timesteps=8, seed=0, out=str(folder), n_envs=1,
+                           vec="subproc", scenarios="robust", fidelity="fast", stretch="short", progress_bar=False)  # fmt: skip
+    (folder / "config.json").write_text(dumps(tc, tag=False))
+    with pytest.raises(Stop):
+        headline._run_rl(rl, "ppo", 0)
+    assert f"[headline] --reuse: running {folder} again: its configuration differs in total_timesteps (8 saved, 4 now)" \
+        in capsys.readouterr().err  # fmt: skip
+    (folder / "config.json").write_text(json.dumps({**json.loads((folder / "config.json").read_text()),
+                                                    "total_timesteps": 4}))  # fmt: skip
+    with pytest.raises(Stop):
+        headline._run_rl(rl, "ppo", 0)
+    assert (f"[headline] --reuse: running {folder} again: incomplete (no model.zip, vecnormalize.pkl, best_design.json, "
+            f"summary.json)") in capsys.readouterr().err  # fmt: skip
+
+
 def test_config_flag_of_train_rollout_and_headline(tmp_path, monkeypatch):
     from agents import headline, rollout, train
     from sim_core.serialize import dumps
