@@ -224,10 +224,12 @@ def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
 def _learn_and_save(model, venv, callbacks: list, cfg: TrainConfig, out: Path) -> float:
     """Train, save the model and the normalisation statistics, and return the wall time in s. The logger's
     files (``progress.csv``, TensorBoard events) and every environment are closed whatever happens, so that an
-    interrupted or failed run leaves no open file behind. Ctrl-C raises :class:`RunInterrupted` saying what was
+    interrupted or failed run leaves no open file behind; closing an env whose process is gone (Ctrl-C reaches
+    subprocess envs too) does not hide the run's own error. Ctrl-C raises :class:`RunInterrupted` saying what was
     kept, the partly trained model saved in ``out/interrupted/`` (:func:`_interrupted`)."""
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
+    finished = False
     try:
         t0 = time.perf_counter()
         try:
@@ -238,13 +240,16 @@ def _learn_and_save(model, venv, callbacks: list, cfg: TrainConfig, out: Path) -
         wall = time.perf_counter() - t0
         model.save(out / "model.zip")
         venv.save(str(out / "vecnormalize.pkl"))
+        finished = True
         return wall
     finally:
         model.logger.close()
-        venv.close()
-        for cb in callbacks:
-            if isinstance(cb, EvalCallback):
-                cb.eval_env.close()
+        for env in [venv] + [cb.eval_env for cb in callbacks if isinstance(cb, EvalCallback)]:
+            try:
+                env.close()
+            except (EOFError, OSError):  # a subprocess env already gone: only a finished run reports it
+                if finished:
+                    raise
 
 
 def _train_maintenance(cfg: TrainConfig, out: Path) -> dict:

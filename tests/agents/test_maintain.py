@@ -338,7 +338,16 @@ def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_pa
                 raise KeyboardInterrupt
             return True
 
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    close = VecNormalize.close
+
+    def gone(self):  # as subprocess envs after a real Ctrl-C (it reaches them too): closed, then EOFError
+        close(self)
+        raise EOFError
+
     learn = train._learn_and_save
+    monkeypatch.setattr(VecNormalize, "close", gone)
     monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
                         learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
     out, err = tmp_path / "run", io.StringIO()
