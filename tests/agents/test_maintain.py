@@ -168,6 +168,102 @@ def test_maintain_same_seed_same_episodes_and_resume(two_episodes, tmp_path):
     assert code == 2 and "already holds results" in err and "--overwrite" in err
 
 
+# ------------------------------------------------------------- a FILE policy is identified by its content too
+def test_resume_and_config_refuse_a_policy_file_changed_since(tmp_path):
+    import hashlib
+
+    from agents._cli import parse_arguments
+
+    f = tmp_path / "policy.json"
+    f.write_text(json.dumps({"policy": "threshold", "weld_at_mm": 1.5, "grind_at_mm": 0.5, "tamp_at_mm": 1.0}))
+    code, err, out = _maintain(tmp_path, "run", "--policy", str(f), "--episodes", "1", "--seed", "7", *TINY)
+    assert code == 0, err
+    digest = hashlib.sha256(f.read_bytes()).hexdigest()
+    assert json.loads((out / "config.json").read_text())["policy_sha256"] == digest
+    code, err, _ = _maintain(tmp_path, "run", "--resume", str(out), "--episodes", "2")  # unchanged: continues
+    assert code == 0, err
+    assert [r["seed"] for r in _rows(out / "episodes.csv")] == ["7", "8"]
+    f.write_text(json.dumps({"policy": "threshold", "weld_at_mm": 3.0}))  # edited: another policy
+    now = hashlib.sha256(f.read_bytes()).hexdigest()
+    code, err, _ = _maintain(tmp_path, "run", "--resume", str(out), "--episodes", "3")
+    assert code == 2
+    assert (f"--resume {out}: the policy file {f} changed since the run started (policy_sha256 {digest[:12]}… saved, "
+            f"{now[:12]}… now)") in err and "restore the file to continue" in err  # fmt: skip
+    assert len(_rows(out / "episodes.csv")) == 2  # nothing of the other policy mixed in
+    code, err, again = _maintain(tmp_path, "again", "--config", str(out / "config.json"))
+    assert code == 2 and not again.exists()
+    assert f"--config {out / 'config.json'}: the policy file {f} changed since that configuration was saved" in err
+    assert f"remove policy_sha256 from {out / 'config.json'}" in err
+    # the way on it names: a saved config.json without the digest (or from before digests) runs the file as it is now
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({k: v for k, v in json.loads((out / "config.json").read_text()).items()
+                               if k != "policy_sha256"}))  # fmt: skip
+    args = parse_arguments(maintain.build_parser(), ["--config", str(old), "--out", str(tmp_path / "x")],
+                           maintain.MaintainConfig)  # fmt: skip
+    assert maintain._config(args).policy_sha256 == now
+    # another --policy beside --config: that policy's digest, not the saved one's
+    args = parse_arguments(maintain.build_parser(), ["--config", str(out / "config.json"), "--policy", "never",
+                                                     "--out", str(tmp_path / "x")], maintain.MaintainConfig)  # fmt: skip
+    assert maintain._config(args).policy_sha256 is None
+    # through the API: a fresh config of the edited file names the changed field in the resume check
+    cfg = maintain.MaintainConfig(**{**json.loads((out / "config.json").read_text()), "policy_sha256": None})
+    with pytest.raises(ParameterError, match=rf"policy_sha256 \({digest[:12]}… saved, {now[:12]}… now\) — the "
+                                             r"policy file changed since the run started"):  # fmt: skip
+        maintain.run(cfg, resume=True, quiet=True)
+    with pytest.raises(maintain.PolicyChanged, match=rf"policy_sha256 \({digest[:12]}… saved"):
+        maintain.MaintainConfig(policy=str(f), policy_sha256=digest)
+
+
+def test_policy_digest_follows_the_policy_not_the_base_config(tmp_path):
+    from agents.maintenance_policies import policy_sha256
+
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps({"policy": "never"}))
+    base = maintain.MaintainConfig(policy=str(f), **{"step_mgt": 10.0, "horizon_mgt": 20.0})
+    assert base.policy_sha256 == policy_sha256(f) and len(base.policy_sha256) == 64
+    assert maintain.config_for(Threshold(weld_at_mm=2.0), base, "o").policy_sha256 is None  # not base's digest
+    assert maintain.MaintainConfig().policy_sha256 is None
+    with pytest.raises(ParameterError, match="policy_sha256 is the digest of a policy file, not of policy 'never'"):
+        maintain.MaintainConfig(policy_sha256=base.policy_sha256)
+
+
+def _fake_model(folder: Path, model: bytes, stats: bytes | None) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "model.zip").write_bytes(model)
+    if stats is not None:
+        (folder / "vecnormalize.pkl").write_bytes(stats)
+    return folder
+
+
+def test_study_redoes_the_evaluation_of_a_model_trained_again(tmp_path):
+    """The study's state check only hashes the model's files: fake model folders suffice."""
+    from agents.maintenance_study import _maintain_state
+    from sim_core.serialize import dumps
+
+    base = maintain.MaintainConfig(episodes=1, seed=1000, out="")
+    model = _fake_model(tmp_path / "train" / "a2c-seed0", b"model one", b"stats one")
+    ev = tmp_path / "eval" / "a2c-seed0"
+
+    def evaluated():  # an evaluation of the model as it is now, complete
+        cfg = maintain.config_for(model, base, ev)
+        ev.mkdir(parents=True, exist_ok=True)
+        (ev / "config.json").write_text(dumps(cfg, tag=False, indent=2))
+        (ev / "episodes.csv").write_text("episode,seed\n0,1000\n")
+        return cfg
+
+    evaluated()
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "done"  # the same model: reused
+    (model / "model.zip").write_bytes(b"model two")  # trained again
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    evaluated()
+    (model / "vecnormalize.pkl").write_bytes(b"stats two")  # the normalisation statistics count too
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    saved = json.loads(dumps(evaluated(), tag=False))
+    del saved["policy_sha256"]  # an evaluation from before digests were recorded: not known to be this model's
+    (ev / "config.json").write_text(json.dumps(saved))
+    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+
+
 @pytest.mark.parametrize("args, message", [
     (["--policy", "never", "--episodes", "0"], "--episodes must be >= 1"),
     (["--policy", "threshold", "--weld-at-mm", "60", "--episodes", "1"], "--weld-at-mm must lie in [0.01, 50] mm, got 60 mm"),
@@ -226,6 +322,55 @@ def test_train_maintenance_env(tmp_path, algo):
         pa, pb = (A2C.load(p / "model.zip", device="cpu").policy.state_dict() for p in (out, again))
         assert all(torch.equal(pa[k], pb[k]) for k in pa)
     env.close()
+
+
+def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_path, monkeypatch):
+    import io
+    from contextlib import redirect_stderr
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents import train
+
+    class CtrlCAt(BaseCallback):  # Ctrl-C during timestep 3 of 4 (after that step's checkpoint)
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 3:
+                raise KeyboardInterrupt
+            return True
+
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    close = VecNormalize.close
+
+    def gone(self):  # as subprocess envs after a real Ctrl-C (it reaches them too): closed, then EOFError
+        close(self)
+        raise EOFError
+
+    learn = train._learn_and_save
+    monkeypatch.setattr(VecNormalize, "close", gone)
+    monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
+                        learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
+    out, err = tmp_path / "run", io.StringIO()
+    with warnings.catch_warnings(record=True) as rec, redirect_stderr(err):
+        warnings.simplefilter("always")
+        code = train.main(["--env", "maintenance", "--algo", "a2c", "--total-timesteps", "4", "--seed", "3", "--out",
+                           str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", "--checkpoint-freq", "1",
+                           *TINY])  # fmt: skip
+        gc.collect()
+    assert code == 130
+    assert [str(w.message) for w in rec if issubclass(w.category, ResourceWarning)] == []  # logger and envs closed
+    msg = err.getvalue()
+    assert msg.startswith("python -m agents.train: interrupted: training stopped at timestep 3 of 4, no model.zip nor summary.json")
+    assert f"the model as it was in {out / 'interrupted'} (model.zip, vecnormalize.pkl)" in msg
+    assert f"the latest checkpoint {out / 'checkpoints' / 'a2c_3_steps.zip'}" in msg
+    assert f"the logs in {out / 'logs'}" in msg and f"--config {out / 'config.json'} --overwrite" in msg
+    for f in ("interrupted/model.zip", "interrupted/vecnormalize.pkl", "checkpoints/a2c_3_steps.zip", "logs/progress.csv",
+              "config.json"):  # fmt: skip
+        assert (out / f).is_file(), f
+    assert not (out / "model.zip").exists() and not (out / "summary.json").exists()  # not taken for a complete run
+    policy = ModelPolicy(str(out / "interrupted"))  # the partial model runs as a policy
+    a = policy.act({f"o{k}": 0.5 for k in range(policy._loaded()[0].observation_space.shape[0])}, {})
+    assert len(a) == 3
 
 
 def test_train_maintenance_refuses_sac_naming_the_choices(tmp_path):
