@@ -13,8 +13,11 @@ SCRIPT = str(REPO / "scripts" / "lifecycle_comparison.py")
 
 def test_lifecycle_comparison_smoke(tmp_path):
     out = tmp_path / "lc"
-    r = _run([SCRIPT, "--out", str(out), "--budget", "1", "--mgt", "1", "--damage-samples", "2", "--scenarios",
-              "reference", "--method", "random", "--seed", "1", "--workers", "1", "--quiet"], tmp_path)  # fmt: skip
+    # the check: seed 1, and a "fine" check at the objective's own settings (the same score, kept from scores/)
+    args = [SCRIPT, "--out", str(out), "--budget", "1", "--mgt", "1", "--damage-samples", "2", "--scenarios", "reference",
+            "--method", "random", "--seed", "1", "--workers", "1", "--check-seeds", "1", "--fine-samples", "2",
+            "--fine-change-mm", "0.5"]  # fmt: skip
+    r = _run([*args, "--quiet"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert "| best lifecycle design |" in r.stdout
     cfg = json.loads((out / "config.json").read_text())
@@ -36,5 +39,23 @@ def test_lifecycle_comparison_smoke(tmp_path):
     md = (out / "comparison.md").read_text()
     assert md.count("\n") == 5 and "nose loss after 1 MGT [mm]" in md
     assert (out / "profiles.png").stat().st_size > 10_000
+    with (out / "sensitivity.csv").open() as fh:
+        sens = {row["design"]: row for row in csv.DictReader(fh)}
+    assert list(sens) == list(rows)
+    for name, row in sens.items():
+        assert float(row["lifecycle_cost"]) == float(rows[name]["lifecycle_cost"])
+        assert float(row["lifecycle_cost fine"]) == float(row["lifecycle_cost"])  # the same settings, the same score
+        assert float(row["lifecycle_cost seed 1"]) != float(row["lifecycle_cost"])  # other passages, another score
+        costs = [float(s["lifecycle_cost seed 1"]) for s in sens.values()]
+        assert int(row["rank seed 1"]) == 1 + sum(c < float(row["lifecycle_cost seed 1"]) for c in costs)
+    assert "| lifecycle cost [k€/MGT], seed 1 (2 passages, 0.5 mm, seed 1) |" in (out / "sensitivity.md").read_text()
+    distinct = {json.dumps(d, sort_keys=True) for d in (passage["best_design"], lifecycle["best_design"])} | {"nominal"}
+    # each distinct design once under passage, lifecycle and seed 1 (fine: the lifecycle's settings, the same file)
+    assert len(list((out / "scores").glob("*.json"))) == 3 * len(distinct)
+    again = _run(args, tmp_path)  # everything kept: the optimiser runs and every score
+    assert again.returncode == 0 and "scoring 0 design evaluation(s) (12 of 12 scores kept" in again.stderr
+    assert again.stdout == r.stdout
     bad = _run([SCRIPT, "--out", str(tmp_path / "bad"), "--mgt", "0"], tmp_path)
     assert bad.returncode == 2 and "mgt must lie in (0, 2000] MGT" in bad.stderr and not (tmp_path / "bad").exists()
+    bad = _run([SCRIPT, "--out", str(tmp_path / "bad"), "--check-seeds", "0"], tmp_path)
+    assert bad.returncode == 2 and "check_seeds must be distinct and differ from the lifecycle objective's" in bad.stderr
