@@ -38,6 +38,8 @@ import numpy as np
 
 from sim_core.validate import ParameterError, require_in_range
 
+from .rl.policy import normalisation_file
+
 __all__ = ["Interval", "ModelPolicy", "Never", "POLICIES", "Threshold", "observation_dict", "policy_from_file",
            "policy_sha256"]
 
@@ -192,7 +194,7 @@ class ModelPolicy:
                     continue
             if model is None:
                 raise ParameterError(f"policy {self.path}: not a stable-baselines3 PPO or A2C model")
-            stats = self.model_file.with_name("vecnormalize.pkl")
+            stats = normalisation_file(self.model_file)
             norm = None
             if stats.exists():
                 with stats.open("rb") as fh:
@@ -264,12 +266,13 @@ def policy_from_file(path: str | Path):
 
 def policy_sha256(path: str | Path) -> str:
     """The content digest (sha256, hex) of a policy file: of a JSON policy file's bytes; of a trained model (a
-    folder or its ``model.zip``): of ``model.zip`` and, when present, the ``vecnormalize.pkl`` beside it (what
-    :class:`ModelPolicy` loads). Another digest: another policy (the file was edited, the model re-trained)."""
+    folder, its ``model.zip`` or a checkpoint): of the model file and, when present, its normalisation
+    (:func:`agents.rl.policy.normalisation_file`: what :class:`ModelPolicy` loads). Another digest: another
+    policy (the file was edited, the model re-trained)."""
     p = Path(path)
     if p.is_dir() or p.suffix == ".zip":
         model = p / "model.zip" if p.is_dir() else p
-        files = [model] + [f for f in (model.with_name("vecnormalize.pkl"),) if f.is_file()]
+        files = [model] + [f for f in (normalisation_file(model),) if f.is_file()]
     else:
         files = [p]
     h = hashlib.sha256()

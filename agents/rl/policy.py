@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
 
 from sim_core.validate import ParameterError
+
+
+def normalisation_file(model_file: str | Path) -> Path:
+    """The observation normalisation saved with a model file: ``vecnormalize.pkl`` beside ``model.zip`` (and
+    beside any other name), ``<prefix>_vecnormalize_<n>_steps.pkl`` beside a checkpoint ``<prefix>_<n>_steps.zip``
+    (stable-baselines3's ``CheckpointCallback(save_vecnormalize=True)``, ``agents.train --checkpoint-freq``): a
+    checkpoint run with the final statistics would act on wrongly scaled observations."""
+    p = Path(model_file)
+    m = re.fullmatch(r"(.+)_(\d+)_steps\.zip", p.name)
+    return p.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl" if m else "vecnormalize.pkl")
 
 
 def load_policy(path: str | Path, env):
@@ -26,7 +37,7 @@ def load_policy(path: str | Path, env):
             continue
     if model is None:
         raise ParameterError(f"{path}: not a stable-baselines3 PPO or SAC model")
-    stats = path.with_name("vecnormalize.pkl")
+    stats = normalisation_file(path)
     norm = None
     if stats.exists():
         norm = VecNormalize.load(str(stats), DummyVecEnv([lambda: env]))

@@ -371,6 +371,22 @@ def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_pa
     policy = ModelPolicy(str(out / "interrupted"))  # the partial model runs as a policy
     a = policy.act({f"o{k}": 0.5 for k in range(policy._loaded()[0].observation_space.shape[0])}, {})
     assert len(a) == 3
+    # a checkpoint runs with its own normalisation (saved beside it under sb3's name), not another's
+    from agents.maintenance_policies import policy_sha256
+    from agents.rl.policy import normalisation_file
+
+    ck = out / "checkpoints" / "a2c_2_steps.zip"
+    assert normalisation_file(ck) == out / "checkpoints" / "a2c_vecnormalize_2_steps.pkl"
+    assert normalisation_file(out / "model.zip") == out / "vecnormalize.pkl"
+    with (out / "checkpoints" / "a2c_vecnormalize_2_steps.pkl").open("rb") as fh:
+        saved = pickle.load(fh)
+    norm = ModelPolicy(str(ck))._loaded()[1]
+    assert norm is not None and np.array_equal(norm.obs_rms.mean, saved.obs_rms.mean)
+    assert not np.array_equal(norm.obs_rms.mean, ModelPolicy(str(out / "checkpoints" / "a2c_3_steps.zip"))
+                              ._loaded()[1].obs_rms.mean)  # the statistics move with training  # fmt: skip
+    before = policy_sha256(ck)
+    (out / "checkpoints" / "a2c_vecnormalize_2_steps.pkl").write_bytes(b"other statistics")
+    assert policy_sha256(ck) != before  # the digest covers the checkpoint's own statistics
 
 
 def test_train_maintenance_refuses_sac_naming_the_choices(tmp_path):
