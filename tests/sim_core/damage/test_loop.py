@@ -332,3 +332,24 @@ def test_the_impact_ratio_divides_each_passage_by_its_own_classs_static_load():
     none = dataclasses.replace(ev, valid=np.zeros(4, bool), weights=None)
     assert math.isnan(none.impact_ratio()) and math.isnan(record(cfg, st, none, 0.0, 0.0)["impact_ratio"])
     assert none.impact_ratio(all_samples=True) == pytest.approx(expected, rel=1e-12)
+
+
+def test_a_non_finite_impact_of_an_invalid_passage_does_not_poison_the_traffic_mean():
+    """An invalid passage stands for nothing (weight 0) and its numbers are not physical — NaN among them (no
+    step in the impact zone, a diverged passage) must not turn the valid passages' mean into NaN (0 × NaN is NaN):
+    the lifecycle would charge the update at the failure limit, the maintenance env would stop."""
+    cfg = DamageConfig(settlement=None, samples=4)
+    st = init_damage(cfg, np.zeros(0))
+    ev = _evaluation(cfg, st)
+    impact = np.array([1.2e5, 1.3e5, 1.1e5, math.nan])
+    ev = dataclasses.replace(ev, impact=impact, valid=np.array([True, True, True, False]), weights=None)
+    w = np.asarray(ev.weights)
+    assert w[3] == 0.0 and w[:3].sum() > 0.0
+    expected = float(np.dot(w[:3], impact[:3]) / w[:3].sum())
+    assert ev.impact_load() == pytest.approx(expected, rel=1e-12)
+    from sim_core.damage.loop import record, static_wheel_loads
+
+    ratio = float(np.dot(w[:3], impact[:3] / static_wheel_loads(ev.samples)[:3]) / w[:3].sum())
+    assert ev.impact_ratio() == pytest.approx(ratio, rel=1e-12)
+    row = record(cfg, st, ev, 0.0, 0.0)
+    assert row["impact_load_N"] == pytest.approx(expected, rel=1e-12) and math.isfinite(row["impact_ratio"])
