@@ -309,7 +309,8 @@ class UpdateEvaluation:
 
     def _mean(self, values: np.ndarray, all_samples: bool) -> float:
         w = np.array([s.axles_per_mgt for s in self.samples], float) if all_samples else np.asarray(self.weights)
-        return float(np.dot(w, values) / w.sum()) if w.sum() > 0 else math.nan
+        kept = w > 0.0  # a passage that stands for nothing adds nothing, even a non-finite number (0 × NaN is NaN)
+        return float(np.dot(w[kept], np.asarray(values)[kept]) / w[kept].sum()) if kept.any() else math.nan
 
     def impact_load(self, *, all_samples: bool = False) -> float:
         """The traffic-mean nose impact load [N]: the samples' impacts weighted by the axles each stands for
