@@ -436,3 +436,12 @@ def test_maintenance_flags_default_to_the_envs_defaults():
         assert kw[name] == pytest.approx(env_defaults[name]), name
     assert Inspection(**kw["inspection"]) == Inspection()
     assert MAINTENANCE_FIELDS["max_change_mm"] * 1e-3 == pytest.approx(env_defaults["max_change_m"])
+
+
+def test_policy_changed_survives_pickling():
+    """A worker process (ProcessPoolExecutor: the study, --workers) sends its exception back pickled: an exception
+    whose __init__ takes other arguments than its message cannot be unpickled (TypeError instead of the message)."""
+    e = maintain.PolicyChanged("p.json", "a" * 64, "b" * 64)
+    back = pickle.loads(pickle.dumps(e))
+    assert type(back) is maintain.PolicyChanged and str(back) == str(e)
+    assert (back.policy, back.saved, back.now) == ("p.json", "a" * 64, "b" * 64)
