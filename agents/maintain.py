@@ -138,6 +138,9 @@ class PolicyChanged(ParameterError):
         super().__init__(f"policy_sha256 ({short_digest(saved)} saved, {short_digest(now)} now): the policy file "
                          f"{policy} changed since the configuration was saved")  # fmt: skip
 
+    def __reduce__(self):  # pickled by its arguments (a worker process sends it back), not by its message
+        return type(self), (self.policy, self.saved, self.now)
+
 
 def policy_of(cfg: MaintainConfig):
     """The policy object a config names (:mod:`agents.maintenance_policies`); errors name the config field."""
