@@ -445,3 +445,39 @@ def test_policy_changed_survives_pickling():
     back = pickle.loads(pickle.dumps(e))
     assert type(back) is maintain.PolicyChanged and str(back) == str(e)
     assert (back.policy, back.saved, back.now) == ("p.json", "a" * 64, "b" * 64)
+
+
+def test_train_interrupted_again_while_saving_the_partial_model(tmp_path, monkeypatch):
+    """A second Ctrl-C while the partly trained model is being saved: still exit 130 with the message of what was
+    kept (not a bare "interrupted"), and no torn interrupted/model.zip that would pass for a runnable model."""
+    import io
+    from contextlib import redirect_stderr
+
+    from stable_baselines3 import A2C
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents import train
+
+    class CtrlCAt(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 2:
+                raise KeyboardInterrupt
+            return True
+
+    def torn_save(self, path, *a, **k):  # half the file written, then the second Ctrl-C
+        Path(path).write_bytes(b"PK\x03\x04 torn")
+        raise KeyboardInterrupt
+
+    learn = train._learn_and_save
+    monkeypatch.setattr(A2C, "save", torn_save)
+    monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
+                        learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
+    out, err = tmp_path / "run", io.StringIO()
+    with redirect_stderr(err):
+        code = train.main(["--env", "maintenance", "--algo", "a2c", "--total-timesteps", "4", "--seed", "3", "--out",
+                           str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", *TINY])  # fmt: skip
+    assert code == 130
+    msg = err.getvalue()
+    assert "training stopped at timestep 2 of 4" in msg and "no partial model (interrupted again" in msg, msg
+    assert f"the logs in {out / 'logs'}" in msg
+    assert not (out / "interrupted" / "model.zip").exists()
