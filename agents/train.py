@@ -28,6 +28,7 @@ Same seed → same training (single process; with subprocess envs the schedule c
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -199,14 +200,20 @@ def _latest_checkpoint(folder: Path) -> Path | None:
 def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
     """Save the partly trained model in ``out/interrupted/`` and say what the interrupted run kept and how to go
     on (the message of :class:`RunInterrupted`, exit status 130)."""
-    kept = []
-    try:
-        (out / INTERRUPTED).mkdir(exist_ok=True)
-        model.save(out / INTERRUPTED / "model.zip")
-        venv.save(str(out / INTERRUPTED / "vecnormalize.pkl"))
-        kept.append(f"the model as it was in {out / INTERRUPTED} (model.zip, vecnormalize.pkl)")
-    except Exception as exc:  # noqa: BLE001 - say so and keep the rest
-        kept.append(f"no partial model ({type(exc).__name__}: {exc})")
+    kept, folder = [], out / INTERRUPTED
+    tmp = (folder / "model.zip.tmp.zip", folder / "vecnormalize.pkl.tmp")
+    try:  # each file written aside, then renamed: a torn file never passes for a runnable model
+        folder.mkdir(exist_ok=True)
+        model.save(tmp[0])
+        venv.save(str(tmp[1]))
+        os.replace(tmp[1], folder / "vecnormalize.pkl")
+        os.replace(tmp[0], folder / "model.zip")
+        kept.append(f"the model as it was in {folder} (model.zip, vecnormalize.pkl)")
+    except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - say so and keep the rest
+        for f in tmp:
+            f.unlink(missing_ok=True)
+        why = "interrupted again while saving it" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+        kept.append(f"no partial model ({why})")
     ckpt = _latest_checkpoint(out / "checkpoints") if cfg.checkpoint_freq else None
     if ckpt is not None:
         kept.append(f"the latest checkpoint {ckpt}")
