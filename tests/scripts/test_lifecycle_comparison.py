@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 from .test_track_cli import REPO, _run
 
@@ -59,3 +60,40 @@ def test_lifecycle_comparison_smoke(tmp_path):
     assert bad.returncode == 2 and "mgt must lie in (0, 2000] MGT" in bad.stderr and not (tmp_path / "bad").exists()
     bad = _run([SCRIPT, "--out", str(tmp_path / "bad"), "--check-seeds", "0"], tmp_path)
     assert bad.returncode == 2 and "check_seeds must be distinct and differ from the lifecycle objective's" in bad.stderr
+
+
+def _numbers(cell: str) -> list[float]:
+    """The numbers of a table cell ("−" read as "-"; bold, percentages in brackets and words left out)."""
+    cell = re.sub(r";[^();]*%", "", cell.replace("−", "-").replace("**", ""))  # "(a + b; −8 %)" → "(a + b)"
+    cell = re.sub(r"\([^()]*%\)", "", cell)  # "1.380 (−11 %)" → "1.380"
+    return [float(v) for v in re.findall(r"[-+]?\d+(?:\.\d+)?", cell)]
+
+
+def _tables(text: str) -> list[dict[str, list[list[float]]]]:
+    """Each markdown table of ``text`` with rows of the three designs: design → the numbers of its cells."""
+    tables, rows = [], {}
+    for line in [*text.splitlines(), ""]:
+        if not line.strip().startswith("|"):
+            if rows:
+                tables.append(rows)
+            rows = {}
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0] in ("nominal", "best first-passage design", "best lifecycle design"):
+            rows[cells[0]] = [_numbers(c) for c in cells[1:9]]
+    return tables
+
+
+def test_the_readme_lifecycle_table_is_the_committed_comparison():
+    """The README's lifecycle tables give the numbers of docs/figures/lifecycle/comparison.md and
+    sensitivity.md (re-run whenever the objective changes: a stale table states findings the data no longer
+    shows)."""
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("### Lifecycle design objective"):readme.index("## Speed")]
+    shown = _tables(section)
+    assert len(shown) == 2
+    for table, name in zip(shown, ("comparison.md", "sensitivity.md")):
+        (committed,) = _tables((REPO / "docs" / "figures" / "lifecycle" / name).read_text(encoding="utf-8"))
+        assert list(table) == list(committed) == ["nominal", "best first-passage design", "best lifecycle design"]
+        for design in committed:
+            assert table[design] == committed[design], (name, design)
