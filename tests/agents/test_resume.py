@@ -429,3 +429,45 @@ def test_progress_lines_say_done_total_best_and_time():
     q(Evaluation(0, 0, np.zeros(2), 1.0, {}, 0.1))
     q.say("hello")
     assert quiet.getvalue() == ""
+
+
+
+def test_headline_reuse_keeps_an_rl_run_reached_by_another_spelling_of_out(tmp_path, monkeypatch, capsys):
+    """--reuse with the same folder named otherwise (relative, then absolute; or the folder moved): the optimiser
+    runs are kept (``out`` is a resume-free field there); an RL run — the longest — must be kept too, not trained
+    again because its saved ``out`` string differs."""
+    import crossing_env
+
+    from agents import headline, train
+    from sim_core.serialize import dumps
+
+    class Retrained(Exception):
+        pass
+
+    class Kept(Exception):
+        pass
+
+    def retrain(tc, **kw):
+        raise Retrained
+
+    def kept(**kw):
+        raise Kept
+
+    monkeypatch.setattr(train, "run", retrain)
+    monkeypatch.setattr(crossing_env, "CrossingDesignEnv", kept)  # what _run_rl does next with a kept run
+    monkeypatch.chdir(tmp_path)
+    folder = tmp_path / "h" / "ppo" / "seed0"
+    folder.mkdir(parents=True)
+    tc = train.TrainConfig(algo="ppo", design="wing_rail", total_timesteps=4, seed=0, out=str(Path("h") / "ppo" / "seed0"),
+                           n_envs=1, vec="subproc", scenarios="robust", fidelity="fast", stretch="short",
+                           progress_bar=False)  # fmt: skip
+    (folder / "config.json").write_text(dumps(tc, tag=False))  # written by a run with --out h
+    for f in ("model.zip", "vecnormalize.pkl", "best_design.json", "summary.json"):
+        (folder / f).write_text("{}")
+    rel = headline.HeadlineConfig(out="h", budget=4, seeds=(0,), methods=(), algos=("ppo",), fidelity="fast",
+                                  stretch="short", workers=1, reuse=True)  # fmt: skip
+    with pytest.raises(Kept):
+        headline._run_rl(rel, "ppo", 0)
+    with pytest.raises(Kept):  # the same folder, named absolutely
+        headline._run_rl(headline.HeadlineConfig(**{**vars(rel), "out": str(tmp_path / "h")}), "ppo", 0)
+    assert "--reuse: running" not in capsys.readouterr().err
