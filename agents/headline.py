@@ -193,8 +193,8 @@ def _run_rl(cfg: HeadlineConfig, algo: str, seed: int, *, overwrite: bool = Fals
     tc = TrainConfig(algo=algo, design="wing_rail", total_timesteps=cfg.budget, seed=seed, out=str(sub),
                      n_envs=min(cfg.workers, 2) if cfg.dask is None else 2, vec="subproc", scenarios="robust",
                      fidelity=cfg.fidelity, stretch=cfg.stretch, n_control=cfg.n_control, progress_bar=False)  # fmt: skip
-    why = _not_reusable(sub, tc, ("model.zip", "vecnormalize.pkl", "best_design.json", "summary.json")) \
-        if cfg.reuse else "not --reuse"  # fmt: skip
+    why = _not_reusable(sub, tc, ("model.zip", "vecnormalize.pkl", "best_design.json", "summary.json"),
+                        ignore=("out",)) if cfg.reuse else "not --reuse"  # out: where it is, not what it is
     if why is None:
         s = json.loads((sub / "summary.json").read_text())
     else:
