@@ -481,3 +481,21 @@ def test_train_interrupted_again_while_saving_the_partial_model(tmp_path, monkey
     assert "training stopped at timestep 2 of 4" in msg and "no partial model (interrupted again" in msg, msg
     assert f"the logs in {out / 'logs'}" in msg
     assert not (out / "interrupted" / "model.zip").exists()
+
+
+def test_a_checkpoint_runs_with_its_own_normalisation_statistics(tmp_path):
+    """agents.train's checkpoints (what an interrupted run says it kept) are ``<algo>_<n>_steps.zip`` beside
+    ``<algo>_vecnormalize_<n>_steps.pkl``; run as a policy, the model must see observations normalised as in
+    training (no ``vecnormalize.pkl`` there: it would act on raw observations), and its digest must cover them."""
+    from agents.maintenance_policies import policy_sha256
+
+    ck = _fake_model(tmp_path / "checkpoints", b"unused", None)
+    (ck / "model.zip").unlink()
+    (ck / "a2c_3_steps.zip").write_bytes(b"model")
+    (ck / "a2c_vecnormalize_3_steps.pkl").write_bytes(b"stats one")
+    p = ModelPolicy(str(ck / "a2c_3_steps.zip"))
+    assert p.stats_file == ck / "a2c_vecnormalize_3_steps.pkl"
+    assert ModelPolicy(str(_fake_model(tmp_path / "m", b"m", b"s"))).stats_file == tmp_path / "m" / "vecnormalize.pkl"
+    before = policy_sha256(ck / "a2c_3_steps.zip")
+    (ck / "a2c_vecnormalize_3_steps.pkl").write_bytes(b"stats two")
+    assert policy_sha256(ck / "a2c_3_steps.zip") != before
