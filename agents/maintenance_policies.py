@@ -175,6 +175,11 @@ class ModelPolicy:
         p = Path(self.path)
         return p / "model.zip" if p.is_dir() else p
 
+    @property
+    def stats_file(self) -> Path:
+        """The observation normalisation loaded with the model (:func:`agents.rl.policy.normalisation_file`)."""
+        return normalisation_file(self.model_file)
+
     def _loaded(self):
         cache = self.__dict__.get("_cache")
         if cache is None:
@@ -194,7 +199,7 @@ class ModelPolicy:
                     continue
             if model is None:
                 raise ParameterError(f"policy {self.path}: not a stable-baselines3 PPO or A2C model")
-            stats = normalisation_file(self.model_file)
+            stats = self.stats_file
             norm = None
             if stats.exists():
                 with stats.open("rb") as fh:
