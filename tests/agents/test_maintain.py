@@ -499,3 +499,34 @@ def test_a_checkpoint_runs_with_its_own_normalisation_statistics(tmp_path):
     before = policy_sha256(ck / "a2c_3_steps.zip")
     (ck / "a2c_vecnormalize_3_steps.pkl").write_bytes(b"stats two")
     assert policy_sha256(ck / "a2c_3_steps.zip") != before
+
+
+def test_train_interrupted_while_saving_the_trained_model(tmp_path, monkeypatch):
+    """Ctrl-C while the finished model is saved: no torn DIR/model.zip (it would pass for a runnable model; only
+    summary.json tells a complete run), and the message of what was kept, as for an interruption while training."""
+    import io
+    from contextlib import redirect_stderr
+
+    from stable_baselines3 import A2C
+
+    from agents import train
+
+    save, calls = A2C.save, []
+
+    def torn_once(self, path, *a, **k):  # the first save (the trained model) cut short; the next one works
+        calls.append(Path(path))
+        if len(calls) == 1:
+            Path(path).write_bytes(b"PK\x03\x04 torn")
+            raise KeyboardInterrupt
+        return save(self, path, *a, **k)
+
+    monkeypatch.setattr(A2C, "save", torn_once)
+    out, err = tmp_path / "run", io.StringIO()
+    with redirect_stderr(err):
+        code = train.main(["--env", "maintenance", "--algo", "a2c", "--total-timesteps", "2", "--seed", "3", "--out",
+                           str(out), "--n-envs", "1", "--vec", "dummy", "--no-progress", *TINY])  # fmt: skip
+    assert code == 130
+    assert "training stopped at timestep 2 of 2" in err.getvalue()
+    assert not (out / "model.zip").exists() and not (out / "summary.json").exists()
+    assert sorted(p.name for p in out.iterdir()) == ["config.json", "interrupted", "logs"]  # no temporary left
+    assert (out / "interrupted" / "model.zip").is_file() and (out / "interrupted" / "vecnormalize.pkl").is_file()
