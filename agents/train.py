@@ -197,21 +197,29 @@ def _latest_checkpoint(folder: Path) -> Path | None:
     return max(found)[1] if found else None
 
 
-def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
-    """Save the partly trained model in ``out/interrupted/`` and say what the interrupted run kept and how to go
-    on (the message of :class:`RunInterrupted`, exit status 130)."""
-    kept, folder = [], out / INTERRUPTED
+def _save_model(model, venv, folder: Path) -> None:
+    """``folder/model.zip`` and ``folder/vecnormalize.pkl``, each written aside and then renamed (the statistics
+    first): a save cut short (Ctrl-C, a full disk) leaves no torn model.zip that would pass for a runnable model."""
     tmp = (folder / "model.zip.tmp.zip", folder / "vecnormalize.pkl.tmp")
-    try:  # each file written aside, then renamed: a torn file never passes for a runnable model
-        folder.mkdir(exist_ok=True)
+    try:
         model.save(tmp[0])
         venv.save(str(tmp[1]))
         os.replace(tmp[1], folder / "vecnormalize.pkl")
         os.replace(tmp[0], folder / "model.zip")
-        kept.append(f"the model as it was in {folder} (model.zip, vecnormalize.pkl)")
-    except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - say so and keep the rest
+    finally:
         for f in tmp:
             f.unlink(missing_ok=True)
+
+
+def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
+    """Save the partly trained model in ``out/interrupted/`` and say what the interrupted run kept and how to go
+    on (the message of :class:`RunInterrupted`, exit status 130)."""
+    kept, folder = [], out / INTERRUPTED
+    try:
+        folder.mkdir(exist_ok=True)
+        _save_model(model, venv, folder)
+        kept.append(f"the model as it was in {folder} (model.zip, vecnormalize.pkl)")
+    except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - say so and keep the rest
         why = "interrupted again while saving it" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
         kept.append(f"no partial model ({why})")
     ckpt = _latest_checkpoint(out / "checkpoints") if cfg.checkpoint_freq else None
@@ -242,11 +250,10 @@ def _learn_and_save(model, venv, callbacks: list, cfg: TrainConfig, out: Path) -
         try:
             model.learn(total_timesteps=cfg.total_timesteps, callback=CallbackList(callbacks),
                         progress_bar=cfg.progress_bar)  # fmt: skip
-        except KeyboardInterrupt:
+            wall = time.perf_counter() - t0
+            _save_model(model, venv, out)
+        except KeyboardInterrupt:  # while training, or while saving the trained model
             raise _interrupted(model, venv, cfg, out) from None
-        wall = time.perf_counter() - t0
-        model.save(out / "model.zip")
-        venv.save(str(out / "vecnormalize.pkl"))
         finished = True
         return wall
     finally:
