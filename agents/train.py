@@ -17,7 +17,7 @@ Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation st
 policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
 ``DIR/best_design.json`` (the best design any env met during training, with its reward), ``DIR/summary.json``,
 ``DIR/checkpoints/`` and ``DIR/eval/`` when those callbacks are on, and ``DIR/config.json``. Ctrl-C (exit
-status 130) says what was kept: the model as it was in ``DIR/interrupted/`` (model.zip, vecnormalize.pkl; no
+status 130) says what was kept: the model as it was in ``DIR/interrupted/`` (model.zip, vecnormalize.pkl, config.json naming the algorithm; no
 ``DIR/model.zip`` nor ``summary.json``, which mean a complete run), the latest checkpoint, the logs. An existing
 non-empty ``DIR`` is refused unless ``--overwrite``; ``--config FILE`` re-runs a saved ``config.json`` (flags
 given beside it override its values). The one-shot env
@@ -28,13 +28,14 @@ Same seed → same training (single process; with subprocess envs the schedule c
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim_core.outputs import output_folder
+from sim_core.outputs import output_folder, write_atomic
 from sim_core.serialize import dumps
 from sim_core.validate import ParameterError, require_choice, require_int
 
@@ -218,6 +219,9 @@ def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
     try:
         folder.mkdir(exist_ok=True)
         _save_model(model, venv, folder)
+        # its algorithm beside it, as for a complete run (ModelPolicy loads the class the config names)
+        write_atomic(folder / "config.json", json.dumps({"algo": cfg.algo, "env": cfg.env,
+                                                         "timesteps": int(model.num_timesteps)}, indent=2))
         kept.append(f"the model as it was in {folder} (model.zip, vecnormalize.pkl)")
     except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - say so and keep the rest
         why = "interrupted again while saving it" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
@@ -232,8 +236,8 @@ def _interrupted(model, venv, cfg: TrainConfig, out: Path) -> RunInterrupted:
     kept.append(f"the logs in {out / 'logs'}")
     return RunInterrupted(f"training stopped at timestep {int(model.num_timesteps)} of {cfg.total_timesteps}, no "
                           f"model.zip nor summary.json (they mean a complete run); kept: {'; '.join(kept)}. Train "
-                          f"again with: python -m agents.train --config {out / 'config.json'} --overwrite (or "
-                          f"--out NEW)")  # fmt: skip
+                          f"again with: python -m agents.train --config {out / 'config.json'} --out NEW (or "
+                          f"--overwrite, which removes what was kept here)")  # fmt: skip
 
 
 def _learn_and_save(model, venv, callbacks: list, cfg: TrainConfig, out: Path) -> float:

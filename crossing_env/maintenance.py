@@ -267,6 +267,7 @@ class CrossingMaintenanceEnv(gym.Env):
         self._state = None
         self._history: list[dict] = []
         self._pending = None  # an evaluation of the current state that the next update can use
+        self._impact_valid = True  # the last impact came from at least one valid passage
         self._done = True
 
     # -- configuration ------------------------------------------------------------------------------------
@@ -332,6 +333,7 @@ class CrossingMaintenanceEnv(gym.Env):
         self._t = 0
         self._since = {a: 0.0 for a in ("grind", "weld", "tamp", "pads")}
         self._impact, self._impact_ratio = self._measure_impact()
+        self._impact_valid = bool(np.asarray(self._pending.weights).sum() > 0.0)
         self._history = [self._history_row(0.0, (), False)]
         self._done = False
         self._last_inspection = 0
@@ -359,8 +361,8 @@ class CrossingMaintenanceEnv(gym.Env):
             traffic_cost, updates, invalid, change = self._traffic()
         self._t += 1
         cond = self._condition()
-        failure = self.costs.failed(cond["impact_ratio"], cond["nose_loss_m"], cond["wing_loss_m"],
-                                    cond["settlement_differential_m"])  # fmt: skip
+        failure = self.costs.failed(cond["impact_ratio"] if self._impact_valid else 0.0, cond["nose_loss_m"],
+                                    cond["wing_loss_m"], cond["settlement_differential_m"])  # fmt: skip
         failure_cost = self.costs.failure_cost(max(0.0, self.horizon_mgt - self._state.mgt)) if failure else 0.0
         total = maintenance + traffic_cost + failure_cost
         terminated = bool(failure)
@@ -428,8 +430,12 @@ class CrossingMaintenanceEnv(gym.Env):
             row = loop.record(cfg, self._state, ev, dmgt, time.perf_counter() - t0, ch)
             ratio, load = self._impact_of(ev)
             self._impact, self._impact_ratio = load, ratio
+            self._impact_valid = bool(np.asarray(ev.weights).sum() > 0.0)
             cond = self._condition()
-            cost += self.costs.traffic_cost(dmgt, ratio, cond["nose_loss_m"], cond["wing_loss_m"],
+            # an update without any valid passage has no physical impact: charged at the limit (as the
+            # lifecycle objective, crossing_env.lifecycle), and it cannot fail the crossing on the impact ratio
+            priced = ratio if self._impact_valid else self.costs.impact_ratio_limit
+            cost += self.costs.traffic_cost(dmgt, priced, cond["nose_loss_m"], cond["wing_loss_m"],
                                             cond["settlement_differential_m"])  # fmt: skip
             updates += 1
             invalid += int(row["invalid_passages"])
@@ -442,7 +448,9 @@ class CrossingMaintenanceEnv(gym.Env):
     def _impact_of(self, ev) -> tuple[float, float]:
         """(impact ratio, impact load [N]) of an update: :meth:`~sim_core.damage.loop.UpdateEvaluation.impact_ratio`
         and ``impact_load``, the traffic-weighted means over the valid samples (over all samples when none is
-        valid — the step is then flagged invalid)."""
+        valid — the step is then flagged invalid, its traffic priced at ``CostModel.impact_ratio_limit`` and the
+        impact ratio no failure criterion: the observation shows the number, the cost and the failure do not use
+        it)."""
         every = float(np.asarray(ev.weights).sum()) <= 0.0
         ratio, load = ev.impact_ratio(all_samples=every), ev.impact_load(all_samples=every)
         if not (math.isfinite(ratio) and math.isfinite(load)):

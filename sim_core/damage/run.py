@@ -286,8 +286,8 @@ def _resume(config: DamageConfig, folder: Path):
         raise ParameterError(f"--resume: {ck} is damaged ({exc})") from None
     missing = [c for c in EVOLUTION_COLUMNS if rows and c not in rows[0]]
     if missing:
-        raise ParameterError(f"--resume: {ck} was written by an older crossing-sim whose rows lack {missing}; start "
-                             f"the run again with --overwrite")  # fmt: skip
+        raise ParameterError(f"{ck} was written by an older crossing-sim whose rows lack {missing}: it cannot be "
+                             f"continued or read; run it again into another folder (or remove {folder})")  # fmt: skip
     history, settle = _read_history(folder, len(rows))
     return state, rows, history, settle, done
 

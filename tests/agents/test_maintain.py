@@ -363,14 +363,15 @@ def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_pa
     assert msg.startswith("python -m agents.train: interrupted: training stopped at timestep 3 of 4, no model.zip nor summary.json")
     assert f"the model as it was in {out / 'interrupted'} (model.zip, vecnormalize.pkl)" in msg
     assert f"the latest checkpoint {out / 'checkpoints' / 'a2c_3_steps.zip'}" in msg
-    assert f"the logs in {out / 'logs'}" in msg and f"--config {out / 'config.json'} --overwrite" in msg
+    assert f"the logs in {out / 'logs'}" in msg and f"--config {out / 'config.json'} --out NEW (or --overwrite" in msg
+    assert json.loads((out / "interrupted" / "config.json").read_text())["algo"] == "a2c"  # loaded as A2C, not PPO
     for f in ("interrupted/model.zip", "interrupted/vecnormalize.pkl", "checkpoints/a2c_3_steps.zip", "logs/progress.csv",
               "config.json"):  # fmt: skip
         assert (out / f).is_file(), f
     assert not (out / "model.zip").exists() and not (out / "summary.json").exists()  # not taken for a complete run
     policy = ModelPolicy(str(out / "interrupted"))  # the partial model runs as a policy
     a = policy.act({f"o{k}": 0.5 for k in range(policy._loaded()[0].observation_space.shape[0])}, {})
-    assert len(a) == 3
+    assert len(a) == 3 and type(policy._loaded()[0]).__name__ == "A2C"
     # a checkpoint runs with its own normalisation (saved beside it under sb3's name), not another's
     from agents.maintenance_policies import policy_sha256
     from agents.rl.policy import normalisation_file

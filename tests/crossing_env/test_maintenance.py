@@ -211,6 +211,32 @@ def test_failure_terminates_with_its_cost_and_names_the_criterion():
     assert term and info["costs"]["failure"] == 0.0 and free.history[-1]["failure"]  # failed, though it cost nothing
 
 
+def test_an_update_without_a_valid_passage_is_priced_at_the_limit_and_fails_nothing(monkeypatch):
+    """As the lifecycle objective: no valid passage, no physical impact — the traffic is charged at
+    CostModel.impact_ratio_limit and the (non-physical, here 10× too large) ratio ends nothing; flagged."""
+    import dataclasses
+
+    from sim_core.damage import loop
+
+    real = loop.evaluate
+
+    def invalid(*args, **kwargs):
+        ev = real(*args, **kwargs)
+        return dataclasses.replace(ev, valid=np.zeros_like(ev.valid), impact=10.0 * ev.impact, weights=None)
+
+    monkeypatch.setattr(loop, "evaluate", invalid)
+    env = CrossingMaintenanceEnv(**TINY)
+    env.reset(seed=0)
+    cond = env._condition()
+    assert cond["impact_ratio"] > env.costs.impact_ratio_limit  # what the observation shows
+    _, r, term, _, info = env.step(NOTHING)
+    assert not term and info["failure"] == () and info["valid"] is False and info["invalid_passages"] == 2
+    c = env.costs
+    expected = c.traffic_cost(1.0, c.impact_ratio_limit, cond["nose_loss_m"], cond["wing_loss_m"],
+                              cond["settlement_differential_m"])  # fmt: skip
+    assert info["costs"]["traffic"] == pytest.approx(expected, rel=1e-12) and info["updates"] == 1
+
+
 def test_inspections_every_k_steps_hold_the_measurement_and_noise_is_seeded():
     kw = {**TINY, "horizon_mgt": 3.0, "inspection": {"interval": 2}}
     env = CrossingMaintenanceEnv(**kw)

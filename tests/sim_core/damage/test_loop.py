@@ -240,8 +240,8 @@ def test_resume_refuses_a_folder_without_a_run_and_mends_a_torn_last_write(tmp_p
     old = [{k: v for k, v in r.items() if k != "impact_ratio"} for r in json.loads(str(arrays["rows_json"]))]
     arrays["rows_json"] = np.array(json.dumps(old))
     np.savez(run / "checkpoint.npz", **arrays)
-    with pytest.raises(ParameterError, match=r"older crossing-sim whose rows lack \['impact_ratio'\]; start the run "
-                                             r"again with --overwrite"):  # fmt: skip
+    with pytest.raises(ParameterError, match=r"older crossing-sim whose rows lack \['impact_ratio'\]: it cannot be "
+                                             r"continued or read; run it again into another folder"):  # fmt: skip
         run_damage(cfg, out=run, resume=True, figures=False)
 
 
