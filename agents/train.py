@@ -17,8 +17,9 @@ Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation normalisation st
 policy), ``DIR/logs/`` (CSV ``progress.csv``, TensorBoard events, ``monitor_*.csv`` episode records),
 ``DIR/best_design.json`` (the best design any env met during training, with its reward), ``DIR/summary.json``,
 ``DIR/checkpoints/`` and ``DIR/eval/`` when those callbacks are on, and ``DIR/config.json``. Ctrl-C (exit
-status 130) says what was kept: the model as it was in ``DIR/interrupted/`` (model.zip, vecnormalize.pkl, config.json naming the algorithm; no
-``DIR/model.zip`` nor ``summary.json``, which mean a complete run), the latest checkpoint, the logs. An existing
+status 130) says what was kept: the model as it was in ``DIR/interrupted/`` (model.zip, vecnormalize.pkl,
+config.json naming the algorithm; no ``DIR/model.zip`` nor ``summary.json``, which mean a complete run), the
+latest checkpoint, the logs. An existing
 non-empty ``DIR`` is refused unless ``--overwrite``; ``--config FILE`` re-runs a saved ``config.json`` (flags
 given beside it override its values). The one-shot env
 (``horizon=1``) makes every timestep one design evaluation, so ``--total-timesteps`` is the simulation budget.
