@@ -136,38 +136,53 @@ def _train_config(cfg: BaselinesConfig, algo: str, seed: int, out: Path):
                        vec="dummy", progress_bar=False, **env)  # fmt: skip
 
 
-def _same(saved: dict, cfg, free: Sequence[str]) -> bool:
+def _differences(saved: dict, cfg, free: Sequence[str]) -> list[str]:
+    """The fields in which ``cfg`` differs from a saved config.json's ``saved`` (but ``free``), with both values."""
     new = to_data(cfg, tag=False)
-    return all(saved.get(k) == v for k, v in new.items() if k not in free)
+    return [f"{k} ({saved.get(k)!r} saved, {v!r} now)" for k, v in new.items() if k not in free and saved.get(k) != v]
 
 
-def _maintain_state(mcfg: MaintainConfig) -> str:
-    """'done', 'resume' or 'new' for a maintain sub-run (module docstring): another configuration — also the same
-    policy file with other content (``policy_sha256``; a saved config.json without it counts as another) — is
-    'new'."""
-    folder = Path(mcfg.out)
+def _saved(folder: Path, cls) -> tuple[dict | None, str]:
+    """(the saved config of a sub-run folder, '') or (None, why there is none to reuse; '' if no folder)."""
+    if not (folder / "config.json").exists():
+        return None, (f"{folder} holds no config.json" if folder.is_dir() and any(folder.iterdir()) else "")
     try:
-        saved = read_saved_config(folder / "config.json", MaintainConfig)
-    except ParameterError:
-        return "new"
-    if not _same(saved, mcfg, ("out", "workers")):
-        return "new"
+        return read_saved_config(folder / "config.json", cls), ""
+    except ParameterError as exc:
+        return None, f"its config.json cannot be used ({exc})"
+
+
+def _maintain_state(mcfg: MaintainConfig) -> tuple[str, str]:
+    """('done' | 'resume' | 'new', why) for a maintain sub-run (module docstring): another configuration — also
+    the same policy file with other content (``policy_sha256``; a saved config.json without it counts as
+    another) — is 'new'; ``why`` says why an existing folder is not kept as it is ('' otherwise)."""
+    folder = Path(mcfg.out)
+    saved, why = _saved(folder, MaintainConfig)
+    if saved is None:
+        return "new", why
+    diff = _differences(saved, mcfg, ("out", "workers"))
+    if diff:
+        return "new", f"its configuration differs in {'; '.join(diff)}"
     path = folder / "episodes.csv"
     n = len(read_episodes(path)) if path.is_file() else 0
-    return "done" if n == mcfg.episodes else "resume"
+    return ("done", "") if n == mcfg.episodes else ("resume", f"{n} of {mcfg.episodes} episodes there")
 
 
-def _train_state(tcfg) -> str:
+def _train_state(tcfg) -> tuple[str, str]:
+    """('done' | 'new', why) for a training sub-run, as :func:`_maintain_state`."""
     from .train import TrainConfig
 
     folder = Path(tcfg.out)
-    try:
-        saved = read_saved_config(folder / "config.json", TrainConfig)
-    except ParameterError:
-        return "new"
-    if _same(saved, tcfg, ("out",)) and (folder / "summary.json").is_file() and (folder / "model.zip").is_file():
-        return "done"
-    return "new"
+    saved, why = _saved(folder, TrainConfig)
+    if saved is None:
+        return "new", why
+    diff = _differences(saved, tcfg, ("out",))
+    if diff:
+        return "new", f"its configuration differs in {'; '.join(diff)}"
+    missing = [f for f in ("summary.json", "model.zip") if not (folder / f).is_file()]
+    if missing:
+        return "new", f"incomplete (no {', '.join(missing)})"
+    return "done", ""
 
 
 def _maintain_job(mcfg: MaintainConfig, state: str) -> dict:
@@ -221,7 +236,7 @@ class _Scheduler:
     def add(self, job: _Job) -> None:
         self.jobs[job.name] = job
 
-    def _state(self, job: _Job) -> str:
+    def _state(self, job: _Job) -> tuple[str, str]:
         return _maintain_state(job.config) if job.kind == "maintain" else _train_state(job.config)
 
     def _finish_skipped(self, job: _Job) -> None:
@@ -246,7 +261,7 @@ class _Scheduler:
                     del pending[job.name]
                     if callable(job.config):
                         job.config = job.config(self.results)
-                    state = self._state(job)
+                    state, why = self._state(job)
                     if state == "done":
                         self._finish_skipped(job)
                         total -= job.cost
@@ -255,7 +270,8 @@ class _Scheduler:
                     fn = _maintain_job if job.kind == "maintain" else _train_job
                     args = (job.config, state) if job.kind == "maintain" else (job.config,)
                     running[ex.submit(fn, *args)] = job
-                    _say(self.quiet, f"{job.name}: started" + (" (resuming)" if state == "resume" else ""))
+                    note = f" (resuming: {why})" if state == "resume" else (f" again: {why}" if why else "")
+                    _say(self.quiet, f"{job.name}: started{note}")
                 if not running:
                     if pending and not any(all(n in self.results for n in j.needs) for j in pending.values()):
                         raise RuntimeError(f"maintenance baselines: jobs wait for nothing that runs: {sorted(pending)}")

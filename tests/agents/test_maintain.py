@@ -251,17 +251,25 @@ def test_study_redoes_the_evaluation_of_a_model_trained_again(tmp_path):
         (ev / "episodes.csv").write_text("episode,seed\n0,1000\n")
         return cfg
 
+    assert _maintain_state(maintain.config_for(model, base, ev)) == ("new", "")  # nothing there yet
     evaluated()
-    assert _maintain_state(maintain.config_for(model, base, ev)) == "done"  # the same model: reused
+    assert _maintain_state(maintain.config_for(model, base, ev)) == ("done", "")  # the same model: reused
     (model / "model.zip").write_bytes(b"model two")  # trained again
-    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    state, why = _maintain_state(maintain.config_for(model, base, ev))
+    assert state == "new" and why.startswith("its configuration differs in policy_sha256 (") and "saved" in why
     evaluated()
     (model / "vecnormalize.pkl").write_bytes(b"stats two")  # the normalisation statistics count too
-    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    assert _maintain_state(maintain.config_for(model, base, ev))[0] == "new"
     saved = json.loads(dumps(evaluated(), tag=False))
     del saved["policy_sha256"]  # an evaluation from before digests were recorded: not known to be this model's
     (ev / "config.json").write_text(json.dumps(saved))
-    assert _maintain_state(maintain.config_for(model, base, ev)) == "new"
+    assert _maintain_state(maintain.config_for(model, base, ev))[0] == "new"
+    evaluated()
+    (ev / "episodes.csv").write_text("episode,seed\n")  # interrupted before its first episode
+    assert _maintain_state(maintain.config_for(model, base, ev)) == ("resume", "0 of 1 episodes there")
+    (ev / "config.json").write_text("{")
+    state, why = _maintain_state(maintain.config_for(model, base, ev))
+    assert state == "new" and why.startswith("its config.json cannot be used (")
 
 
 @pytest.mark.parametrize("args, message", [
@@ -531,3 +539,25 @@ def test_train_interrupted_while_saving_the_trained_model(tmp_path, monkeypatch)
     assert not (out / "model.zip").exists() and not (out / "summary.json").exists()
     assert sorted(p.name for p in out.iterdir()) == ["config.json", "interrupted", "logs"]  # no temporary left
     assert (out / "interrupted" / "model.zip").is_file() and (out / "interrupted" / "vecnormalize.pkl").is_file()
+
+
+def test_study_says_why_a_training_is_run_again(tmp_path):
+    from agents.maintenance_study import _train_state
+    from agents.train import TrainConfig
+    from sim_core.serialize import dumps
+
+    folder = tmp_path / "train" / "a2c-seed0"
+    cfg = TrainConfig(env="maintenance", algo="a2c", total_timesteps=2, out=str(folder))
+    assert _train_state(cfg) == ("new", "")
+    folder.mkdir(parents=True)
+    (folder / "logs").mkdir()
+    assert _train_state(cfg) == ("new", f"{folder} holds no config.json")
+    (folder / "config.json").write_text(dumps(cfg, tag=False, indent=2))
+    assert _train_state(cfg) == ("new", "incomplete (no summary.json, model.zip)")
+    (folder / "summary.json").write_text("{}")
+    (folder / "model.zip").write_bytes(b"model")
+    assert _train_state(cfg) == ("done", "")
+    import dataclasses
+
+    state, why = _train_state(dataclasses.replace(cfg, total_timesteps=3))
+    assert state == "new" and why == "its configuration differs in total_timesteps (2 saved, 3 now)"
