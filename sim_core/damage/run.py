@@ -3,7 +3,8 @@
 Files in ``out`` (:data:`DAMAGE_FILES`):
 
 * ``config.json`` — the :class:`~sim_core.damage.loop.DamageConfig` (type-tagged: ``crossing-sim damage --config``
-  and :func:`load_config` re-run it) with the package version;
+  and :func:`load_config` re-run it) with the package version and ``wheel_files``, the sha256 of every wheel
+  profile file the traffic runs on (:func:`wheel_file_digests`);
 * ``evolution.csv`` — one row per update (:data:`~sim_core.damage.loop.EVOLUTION_COLUMNS`; NaN as an empty
   field), rewritten atomically after every update;
 * ``checkpoint.npz`` — the latest state (per rail ``<rail>_wear``, ``<rail>_plastic``, ``<rail>_hardening`` [m],
@@ -21,8 +22,8 @@ Files in ``out`` (:data:`DAMAGE_FILES`):
 * figures (:func:`sim_core.plotting.damage.damage_figures`) at the end.
 
 ``resume=True`` continues from ``checkpoint.npz`` after checking that the configuration is the one saved (a
-field that differs is refused by name); the result equals an uninterrupted run's (the samples are drawn per seed
-and update, the state is saved exactly). A folder that holds files but no damage run is refused, resumed or not.
+field that differs is refused by name, and so is a wheel profile file whose content changed); the result equals
+an uninterrupted run's (the samples are drawn per seed and update, the state is saved exactly). A folder that holds files but no damage run is refused, resumed or not.
 """
 
 from __future__ import annotations
@@ -159,8 +160,25 @@ def _write_surfaces(folder: Path, config: DamageConfig, state: DamageState, rows
     write_atomic(folder / "surfaces.npz", lambda fh: np.savez(fh, **arrays))
 
 
+def wheel_file_digests(config: DamageConfig) -> dict:
+    """sha256 (hex) of every wheel profile file the traffic runs on, by its path (registered wheels have none):
+    a run's ``config.json`` records them, and ``--resume`` refuses a file whose content has changed since (the
+    configuration names the file, not what is in it)."""
+    import hashlib
+
+    out = {}
+    for c in config.traffic.classes:
+        for w, _ in c.wheels:
+            if w not in out and Path(w).is_file():
+                try:
+                    out[w] = hashlib.sha256(Path(w).read_bytes()).hexdigest()
+                except OSError as exc:
+                    raise ParameterError(f"traffic wheel {w}: cannot read the profile file ({exc})") from None
+    return out
+
+
 def _config_payload(config: DamageConfig) -> dict:
-    return {"config": to_data(config), "crossing_sim_version": __version__}
+    return {"config": to_data(config), "wheel_files": wheel_file_digests(config), "crossing_sim_version": __version__}
 
 
 def load_config(path: str | os.PathLike) -> DamageConfig:
@@ -269,6 +287,14 @@ def _resume(config: DamageConfig, folder: Path):
         raise ParameterError(f"--resume: the configuration differs from the one saved in {folder / 'config.json'} "
                              f"in {', '.join(diff[:6])}{' ...' if len(diff) > 6 else ''} (run it with the saved "
                              "configuration, --config, or start a new run)")  # fmt: skip
+    recorded = saved.get("wheel_files") if isinstance(saved, dict) else None
+    if isinstance(recorded, dict):  # (a run saved before the digests were recorded has none to compare)
+        now = wheel_file_digests(config)
+        changed = [f"{w} (sha256 {d[:12]}… saved, {now.get(w, 'no file')[:12]}… now)" for w, d in recorded.items()
+                   if now.get(w) != d]  # fmt: skip
+        if changed:
+            raise ParameterError(f"--resume: the wheel profile file(s) {'; '.join(changed)} changed since the run in "
+                                 f"{folder} started; restore them or start a new run")  # fmt: skip
     ck = folder / "checkpoint.npz"
     if not ck.is_file():
         return None

@@ -353,3 +353,24 @@ def test_a_non_finite_impact_of_an_invalid_passage_does_not_poison_the_traffic_m
     assert ev.impact_ratio() == pytest.approx(ratio, rel=1e-12)
     row = record(cfg, st, ev, 0.0, 0.0)
     assert row["impact_load_N"] == pytest.approx(expected, rel=1e-12) and math.isfinite(row["impact_ratio"])
+
+
+def test_resume_refuses_a_wheel_profile_file_changed_since_the_run_started(tmp_path):
+    from sim_core.geometry import WHEELS
+    from sim_core.geometry.profiles_io import write_profile
+
+    wheel = tmp_path / "measured.csv"
+    write_profile(wheel, WHEELS.profile("S1002"))
+    traffic = TrafficMix((TrafficClass("measured", wheels=((str(wheel), 1.0),)),))
+    cfg = DamageConfig(**{**TINY, "mgt": 0.1, "traffic": traffic})
+    run = tmp_path / "run"
+    a = run_damage(cfg, out=run, figures=False)
+    import hashlib
+
+    saved = json.loads((run / "config.json").read_text())
+    assert saved["wheel_files"] == {str(wheel.resolve()): hashlib.sha256(wheel.read_bytes()).hexdigest()}
+    assert len(run_damage(cfg, out=run, resume=True, figures=False).rows) == len(a.rows)  # unchanged: resumes
+    wheel.write_text(wheel.read_text() + "# measured again\n")
+    with pytest.raises(ParameterError, match=r"--resume: the wheel profile file\(s\) .*measured\.csv \(sha256 [0-9a-f]{12}… "
+                                             r"saved, [0-9a-f]{12}… now\) changed since the run in .* started"):  # fmt: skip
+        run_damage(cfg, out=run, resume=True, figures=False)
