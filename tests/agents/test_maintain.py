@@ -332,21 +332,30 @@ def test_train_maintenance_env(tmp_path, algo):
     env.close()
 
 
-def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_path, monkeypatch):
-    import io
-    from contextlib import redirect_stderr
-
+def _ctrl_c_at(monkeypatch, timestep: int) -> None:
+    """Make ``agents.train`` raise KeyboardInterrupt during ``timestep`` (after that step's checkpoint), as Ctrl-C."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     from agents import train
 
-    class CtrlCAt(BaseCallback):  # Ctrl-C during timestep 3 of 4 (after that step's checkpoint)
+    class CtrlCAt(BaseCallback):
         def _on_step(self) -> bool:
-            if self.num_timesteps >= 3:
+            if self.num_timesteps >= timestep:
                 raise KeyboardInterrupt
             return True
 
+    learn = train._learn_and_save
+    monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
+                        learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
+
+
+def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_path, monkeypatch):
+    import io
+    from contextlib import redirect_stderr
+
     from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents import train
 
     close = VecNormalize.close
 
@@ -354,10 +363,8 @@ def test_train_interrupted_says_what_was_kept_and_saves_the_partial_model(tmp_pa
         close(self)
         raise EOFError
 
-    learn = train._learn_and_save
     monkeypatch.setattr(VecNormalize, "close", gone)
-    monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
-                        learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
+    _ctrl_c_at(monkeypatch, 3)  # Ctrl-C during timestep 3 of 4
     out, err = tmp_path / "run", io.StringIO()
     with warnings.catch_warnings(record=True) as rec, redirect_stderr(err):
         warnings.simplefilter("always")
@@ -463,24 +470,15 @@ def test_train_interrupted_again_while_saving_the_partial_model(tmp_path, monkey
     from contextlib import redirect_stderr
 
     from stable_baselines3 import A2C
-    from stable_baselines3.common.callbacks import BaseCallback
 
     from agents import train
-
-    class CtrlCAt(BaseCallback):
-        def _on_step(self) -> bool:
-            if self.num_timesteps >= 2:
-                raise KeyboardInterrupt
-            return True
 
     def torn_save(self, path, *a, **k):  # half the file written, then the second Ctrl-C
         Path(path).write_bytes(b"PK\x03\x04 torn")
         raise KeyboardInterrupt
 
-    learn = train._learn_and_save
     monkeypatch.setattr(A2C, "save", torn_save)
-    monkeypatch.setattr(train, "_learn_and_save", lambda model, venv, callbacks, cfg, out:
-                        learn(model, venv, [*callbacks, CtrlCAt()], cfg, out))  # fmt: skip
+    _ctrl_c_at(monkeypatch, 2)
     out, err = tmp_path / "run", io.StringIO()
     with redirect_stderr(err):
         code = train.main(["--env", "maintenance", "--algo", "a2c", "--total-timesteps", "4", "--seed", "3", "--out",
