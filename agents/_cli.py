@@ -216,10 +216,27 @@ def run_main(prog: str, parser: argparse.ArgumentParser, argv, make_config: Call
 
 # ---- the maintenance env's settings (issue 18: agents.maintain, agents.train --env maintenance) ---------------
 
-#: The config fields :func:`add_maintenance_arguments` fills, with their defaults (the env's, fidelity "fast").
-MAINTENANCE_FIELDS = {"step_mgt": 5.0, "horizon_mgt": 300.0, "samples": 4, "max_updates": 2, "max_change_mm": 0.5,
-                      "inspection_interval": 1, "height_noise_mm": 0.0, "settlement_noise_mm": 0.0,
-                      "impact_noise": 0.0, "pad_levels_kn_mm": (60.0, 120.0, 240.0)}  # fmt: skip
+@dataclasses.dataclass(frozen=True)
+class MaintenanceEnvFields:
+    """The maintenance env's settings as config fields — the base of every config that makes the env
+    (``agents.maintain``, ``agents.train --env maintenance``, the baseline study): :func:`add_maintenance_arguments`
+    fills them, :func:`validate_maintenance_fields` checks them, :func:`maintenance_env_kwargs` turns them into the
+    env's arguments. Defaults: the env's (fidelity, not here, is each config's own)."""
+
+    step_mgt: float = 5.0
+    horizon_mgt: float = 300.0
+    samples: int = 4
+    max_updates: int = 2
+    max_change_mm: float = 0.5
+    inspection_interval: int = 1
+    height_noise_mm: float = 0.0
+    settlement_noise_mm: float = 0.0
+    impact_noise: float = 0.0
+    pad_levels_kn_mm: tuple = (60.0, 120.0, 240.0)
+
+
+#: The config fields :func:`add_maintenance_arguments` fills, with their defaults (:class:`MaintenanceEnvFields`).
+MAINTENANCE_FIELDS = {f.name: f.default for f in dataclasses.fields(MaintenanceEnvFields)}
 
 
 def add_maintenance_arguments(ap: argparse.ArgumentParser, *, fidelity: bool = True) -> None:

@@ -50,7 +50,7 @@ from sim_core.serialize import dumps, to_data
 from sim_core.validate import ParameterError, require_int
 
 from ._cli import (
-    MAINTENANCE_FIELDS,
+    MaintenanceEnvFields,
     RunFailed,
     RunInterrupted,
     add_maintenance_arguments,
@@ -77,23 +77,13 @@ COLUMNS = ("episode", "seed", "policy", "lifecycle_cost_keur", "maintenance_keur
 
 
 @dataclass(frozen=True)
-class MaintainConfig:
+class MaintainConfig(MaintenanceEnvFields):
     policy: str = "never"
     episodes: int = 1
     seed: int = 0
     out: str = "results/maintain"
     workers: int = 1
-    step_mgt: float = MAINTENANCE_FIELDS["step_mgt"]
-    horizon_mgt: float = MAINTENANCE_FIELDS["horizon_mgt"]
-    samples: int = MAINTENANCE_FIELDS["samples"]
-    max_updates: int = MAINTENANCE_FIELDS["max_updates"]
-    max_change_mm: float = MAINTENANCE_FIELDS["max_change_mm"]
     fidelity: str = "fast"
-    inspection_interval: int = MAINTENANCE_FIELDS["inspection_interval"]
-    height_noise_mm: float = MAINTENANCE_FIELDS["height_noise_mm"]
-    settlement_noise_mm: float = MAINTENANCE_FIELDS["settlement_noise_mm"]
-    impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
-    pad_levels_kn_mm: tuple = MAINTENANCE_FIELDS["pad_levels_kn_mm"]
     interval_grind_mgt: float | None = None
     interval_weld_mgt: float | None = None
     interval_tamp_mgt: float | None = None

@@ -39,7 +39,7 @@ from sim_core.outputs import output_folder, write_atomic
 from sim_core.serialize import dumps, to_data
 from sim_core.validate import ParameterError, require_in_range, require_int
 
-from ._cli import MAINTENANCE_FIELDS, read_saved_config, validate_maintenance_fields
+from ._cli import MAINTENANCE_FIELDS, MaintenanceEnvFields, read_saved_config, validate_maintenance_fields
 from .maintain import ACTIONS, MaintainConfig, config_for, policy_label, read_episodes, summarize, threshold_grid
 from .maintenance_policies import Interval, Never
 
@@ -56,23 +56,15 @@ def _grid(name: str, values) -> tuple:
 
 
 @dataclass(frozen=True)
-class BaselinesConfig:
+class BaselinesConfig(MaintenanceEnvFields):
     """The study (module docstring). The env settings are the maintenance env's (``agents.maintain`` flags);
     the defaults fit the 75-minute budget on a 2-core machine (README, "Maintenance baselines")."""
 
     out: str = "docs/figures/maintenance"
     workers: int = 2
-    step_mgt: float = 10.0
-    horizon_mgt: float = 300.0
+    step_mgt: float = 10.0  # coarser than the env's 5 MGT and 4 passages: the study's budget (README)
     samples: int = 2
-    max_updates: int = 2
-    max_change_mm: float = MAINTENANCE_FIELDS["max_change_mm"]
     fidelity: str = "fast"
-    inspection_interval: int = MAINTENANCE_FIELDS["inspection_interval"]
-    height_noise_mm: float = MAINTENANCE_FIELDS["height_noise_mm"]
-    settlement_noise_mm: float = MAINTENANCE_FIELDS["settlement_noise_mm"]
-    impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
-    pad_levels_kn_mm: tuple = MAINTENANCE_FIELDS["pad_levels_kn_mm"]
     eval_seed: int = 1000
     eval_episodes: int = 3
     tune_seed: int = 500

@@ -41,7 +41,7 @@ from sim_core.serialize import dumps
 from sim_core.validate import ParameterError, require_choice, require_int
 
 from ._cli import (
-    MAINTENANCE_FIELDS,
+    MaintenanceEnvFields,
     RunInterrupted,
     add_maintenance_arguments,
     add_output_arguments,
@@ -62,7 +62,7 @@ from .rl.factory import ALGOS, ALL_ALGOS, MAINTENANCE_ALGOS, make_vec_env
 
 
 @dataclass(frozen=True)
-class TrainConfig:
+class TrainConfig(MaintenanceEnvFields):
     algo: str = "ppo"
     design: str = "wing_rail"
     total_timesteps: int = 256
@@ -80,16 +80,6 @@ class TrainConfig:
     progress_bar: bool = True
     precompute_pads: bool = False
     env: str = "design"
-    step_mgt: float = MAINTENANCE_FIELDS["step_mgt"]
-    horizon_mgt: float = MAINTENANCE_FIELDS["horizon_mgt"]
-    samples: int = MAINTENANCE_FIELDS["samples"]
-    max_updates: int = MAINTENANCE_FIELDS["max_updates"]
-    max_change_mm: float = MAINTENANCE_FIELDS["max_change_mm"]
-    inspection_interval: int = MAINTENANCE_FIELDS["inspection_interval"]
-    height_noise_mm: float = MAINTENANCE_FIELDS["height_noise_mm"]
-    settlement_noise_mm: float = MAINTENANCE_FIELDS["settlement_noise_mm"]
-    impact_noise: float = MAINTENANCE_FIELDS["impact_noise"]
-    pad_levels_kn_mm: tuple = MAINTENANCE_FIELDS["pad_levels_kn_mm"]
 
     def __post_init__(self):
         require_choice("env", self.env, ENVS)

@@ -332,8 +332,7 @@ class CrossingMaintenanceEnv(gym.Env):
         self._state = loop.init_damage(self._config, self._influence(self._config).sleeper_x)
         self._t = 0
         self._since = {a: 0.0 for a in ("grind", "weld", "tamp", "pads")}
-        self._impact, self._impact_ratio = self._measure_impact()
-        self._impact_valid = bool(np.asarray(self._pending.weights).sum() > 0.0)
+        self._measure_impact()
         self._history = [self._history_row(0.0, (), False)]
         self._done = False
         self._last_inspection = 0
@@ -428,13 +427,11 @@ class CrossingMaintenanceEnv(gym.Env):
             self._pending = None
             new, dmgt, ch = loop.advance(cfg, self._state, ev)
             row = loop.record(cfg, self._state, ev, dmgt, time.perf_counter() - t0, ch)
-            ratio, load = self._impact_of(ev)
-            self._impact, self._impact_ratio = load, ratio
-            self._impact_valid = bool(np.asarray(ev.weights).sum() > 0.0)
+            self._impact_ratio, self._impact, self._impact_valid = self._impact_of(ev)
             cond = self._condition()
             # an update without any valid passage has no physical impact: charged at the limit (as the
             # lifecycle objective, crossing_env.lifecycle), and it cannot fail the crossing on the impact ratio
-            priced = ratio if self._impact_valid else self.costs.impact_ratio_limit
+            priced = self._impact_ratio if self._impact_valid else self.costs.impact_ratio_limit
             cost += self.costs.traffic_cost(dmgt, priced, cond["nose_loss_m"], cond["wing_loss_m"],
                                             cond["settlement_differential_m"])  # fmt: skip
             updates += 1
@@ -445,8 +442,8 @@ class CrossingMaintenanceEnv(gym.Env):
             self._since[a] += self._state.mgt - start
         return cost, updates, invalid, change
 
-    def _impact_of(self, ev) -> tuple[float, float]:
-        """(impact ratio, impact load [N]) of an update: :meth:`~sim_core.damage.loop.UpdateEvaluation.impact_ratio`
+    def _impact_of(self, ev) -> tuple[float, float, bool]:
+        """(impact ratio, impact load [N], whether a valid passage measured them) of an update: :meth:`~sim_core.damage.loop.UpdateEvaluation.impact_ratio`
         and ``impact_load``, the traffic-weighted means over the valid samples (over all samples when none is
         valid — the step is then flagged invalid, its traffic priced at ``CostModel.impact_ratio_limit`` and the
         impact ratio no failure criterion: the observation shows the number, the cost and the failure do not use
@@ -455,13 +452,12 @@ class CrossingMaintenanceEnv(gym.Env):
         ratio, load = ev.impact_ratio(all_samples=every), ev.impact_load(all_samples=every)
         if not (math.isfinite(ratio) and math.isfinite(load)):
             raise FloatingPointError("CrossingMaintenance: a non-finite impact load left the damage loop")
-        return ratio, load
+        return ratio, load, not every
 
-    def _measure_impact(self) -> tuple[float, float]:
-        """(impact load [N], ratio) of the crossing as built; its evaluation serves the first update too."""
+    def _measure_impact(self) -> None:
+        """The impact of the crossing as built; its evaluation serves the first update too."""
         self._pending = loop.evaluate(self._config, self._state, self.simulator(), self._influence(self._config))
-        ratio, load = self._impact_of(self._pending)
-        return load, ratio
+        self._impact_ratio, self._impact, self._impact_valid = self._impact_of(self._pending)
 
     def _condition(self) -> dict:
         s = self._state
